@@ -1,0 +1,31 @@
+"""The AEC (turn-based) view of ``pursuit_evasion_v0``, for PettingZoo's AEC API.
+
+The game is simultaneous: in each cycle the pursuer, then the evader, gives its action, and the
+step is played once both are in (PettingZoo's :func:`~pettingzoo.utils.conversions.parallel_to_aec`
+over :class:`pe_env.parallel_env.PursuitEvasionParallelEnv`). Spaces, rewards, options and infos
+are the parallel env's; see its docstring.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pettingzoo import AECEnv
+from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+from pettingzoo.utils.wrappers import OrderEnforcingWrapper
+
+from pe_env.parallel_env import PursuitEvasionParallelEnv
+
+__all__ = ["env", "raw_env"]
+
+
+def raw_env(**kwargs: Any) -> AECEnv:
+    """The AEC environment without PettingZoo's order-enforcing wrapper; ``kwargs`` are the
+    parallel env's arguments."""
+    return parallel_to_aec_wrapper(PursuitEvasionParallelEnv(**kwargs))
+
+
+def env(**kwargs: Any) -> AECEnv:
+    """The AEC environment (order-enforcing, as PettingZoo's ``env()`` functions are);
+    ``kwargs`` are the parallel env's arguments: ``env(params=GameParams(), dt=0.01)``."""
+    return OrderEnforcingWrapper(raw_env(**kwargs))

@@ -1,0 +1,427 @@
+"""The pursuit-evasion game as a PettingZoo parallel environment (``pursuit_evasion_v0``)."""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+from gymnasium import logger, spaces
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+
+from pe_env import core
+from pe_env.params import SCENARIOS, GameParams, Scenario
+
+__all__ = ["PursuitEvasionParallelEnv", "parallel_env"]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class PursuitEvasionParallelEnv(ParallelEnv):
+    """Pursuit-evasion between a velocity-capped double-integrator pursuer and a single-integrator
+    evader in the plane, both acting at once.
+
+    ## Description
+
+    The game of Zhao et al., "Pursuit-Evasion Between a Velocity-Constrained Double-Integrator
+    Pursuer and a Single-Integrator Evader" (arXiv 2508.01570). The pursuer ``P`` controls its
+    acceleration (norm at most ``ā_P``) and its speed never exceeds ``v̄_P``; the evader ``E``
+    controls its velocity (norm at most ``v̄_E < v̄_P``). The payoff is the capture time: ``P``
+    wants it short, ``E`` long. The state is ``x = (xP, yP, vPx, vPy, xE, yE)`` (:meth:`state`).
+
+    Each step holds both actions constant for ``dt`` and integrates the game exactly
+    (:func:`pe_env.dynamics.step`), including the speed cap and the continuous time of first
+    contact, the first instant the distance is at most ``capture_radius``. The paper's point
+    capture (radius 0) is unobservable in discrete time, hence a positive radius (0.1 by default).
+
+    ## Action Space
+
+    Both agents: ``Box(-1, 1, (2,), float32)``. An action ``a`` is projected onto the unit disk
+    when ``|a| > 1`` (so any finite 2-vector is accepted), then scaled:
+
+    | agent     | action ``a``     | effect                                  |
+    |-----------|------------------|-----------------------------------------|
+    | pursuer   | ``(ax, ay)``     | thrust ``pursuer_max_accel * a``        |
+    | evader    | ``(ax, ay)``     | velocity ``evader_max_speed * a``       |
+
+    A NaN, an inf or a shape other than (2,) raises ``ValueError`` naming the agent; the
+    environment is then unchanged.
+
+    ## Observation Space
+
+    Both agents observe the same ``Box(-high, high, (4,), float32)``, in physical units:
+
+    | index | observation                       | bound ``high``        |
+    |-------|-----------------------------------|-----------------------|
+    | 0     | ``xE - xP`` (relative position)   | ``max_distance``      |
+    | 1     | ``yE - yP``                       | ``max_distance``      |
+    | 2     | ``vPx`` (pursuer velocity)        | ``pursuer_max_speed`` |
+    | 3     | ``vPy``                           | ``pursuer_max_speed`` |
+
+    It is translation-invariant and sufficient for the Nash strategies;
+    :func:`pe_env.core.state_from_observation` maps it back to the canonical state
+    ``(0, 0, vPx, vPy, dx, dy)`` for policies that act on states. ``max_distance`` defaults to the
+    largest distance an episode can reach: ``initial_distance[1] + (v̄_P + v̄_E) * T`` with ``T``
+    the time limit (``horizon_steps * dt``), so returned observations always lie in the space.
+
+    ## Rewards
+
+    Zero-sum. Each step the pursuer gets ``-dt`` and the evader ``+dt``; on the capture step, the
+    time from the start of the step to first contact instead. So the pursuer's return is exactly
+    ``-capture_time`` (the sum of the rewards, in order, equals ``-infos[agent]["capture_time"]``).
+    Options:
+
+    * ``capture_bonus``: added to the pursuer's reward (subtracted from the evader's) on capture.
+    * ``reward_shaping``: a potential ``Φ(state) -> float`` on raw (6,) states; the pursuer gets
+      ``shaping_gamma * Φ(s') - Φ(s)`` more each step (the evader as much less), with ``Φ = 0``
+      at capture (Ng et al.'s potential-based shaping, which leaves optimal policies unchanged).
+      Off by default; scores should use the unshaped ``capture_time`` from the infos.
+
+    ## Starting State
+
+    By default (``reset()`` without options) the pursuer is at the origin with speed uniform in
+    ``[0, v̄_P]`` along a uniform direction, and the evader at a distance uniform in
+    ``initial_distance`` (default ``[1, 10]``) along an independent uniform bearing
+    (:func:`pe_env.core.sample_initial_states`, drawing from ``self.np_random`` only). Options:
+
+    * ``reset(options={"state": x0})``: start at the raw state ``x0`` (6 numbers). It must be
+      finite, have ``|vP| <= v̄_P``, the agents farther apart than the capture radius, and fit the
+      observation bound (``|d0| + (v̄_P + v̄_E) T <= max_distance``), else ``ValueError``.
+    * ``reset(options={"scenario": "II"})``: start at the paper's scenario (``SCENARIOS``), with
+      its bounds ``ā_P, v̄_P, v̄_E`` but *this env's* capture radius (the paper's point capture
+      cannot be detected in discrete time), for this episode; later resets without the option
+      return to the env's own parameters. The scenario must fit the observation space
+      (``v̄_P`` at most the env's); otherwise build the env with ``scenario="I"``. With both
+      options, the given state is played under the scenario's bounds.
+
+    Other option keys are ignored.
+
+    ## Episode End
+
+    * Termination (both agents): capture, the first contact within a step.
+    * Truncation (both agents): ``max_time`` reached without capture, after
+      ``ceil(max_time / dt)`` steps.
+
+    Then ``agents`` is empty and :meth:`step` raises until :meth:`reset`.
+
+    ## Infos
+
+    Every agent's info, after reset and after each step: ``"time"`` (float, episode time so far:
+    the capture time once captured), ``"captured"`` (bool) and ``"capture_time"`` (float, the
+    continuous time of first contact; ``None`` before capture).
+
+    ## Arguments
+
+    ```python
+    from pe_env import GameParams, parallel_env
+    penv = parallel_env(params=GameParams(), dt=0.01, max_time=60.0)
+    ```
+
+    * ``params``: :class:`pe_env.GameParams` (default ``GameParams()``: Scenario II's bounds,
+      capture radius 0.1).
+    * ``scenario``: ``"I"``, ``"II"`` or a :class:`pe_env.Scenario`: use its bounds (with
+      ``params``' capture radius) and start every episode at its initial state by default.
+    * ``dt``: the control period (default 0.01).
+    * ``max_time``: the time limit (default 60).
+    * ``initial_distance``: range ``(low, high)`` of the default initial distance (default (1, 10));
+      ``low`` must exceed the capture radius.
+    * ``max_distance``: the observation bound on ``|dx|, |dy|`` (default: derived, see above).
+    * ``capture_bonus``, ``reward_shaping``, ``shaping_gamma``: see Rewards (defaults 0, None, 1).
+    * ``render_mode``: None, ``"rgb_array"`` or ``"human"`` (see :mod:`pe_env.render`).
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "pursuit_evasion_v0",
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 100,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        params: GameParams | None = None,
+        *,
+        scenario: str | Scenario | None = None,
+        dt: float = 0.01,
+        max_time: float = 60.0,
+        initial_distance: tuple[float, float] = core.DEFAULT_INITIAL_DISTANCE,
+        max_distance: float | None = None,
+        capture_bonus: float = 0.0,
+        reward_shaping: Callable[[FloatArray], float] | None = None,
+        shaping_gamma: float = 1.0,
+        render_mode: str | None = None,
+    ) -> None:
+        if params is None:
+            params = GameParams()
+        if not isinstance(params, GameParams):
+            raise TypeError(f"params must be a pe_env.GameParams, got {params!r}")
+        self.scenario = None if scenario is None else _scenario(scenario)
+        if self.scenario is not None:
+            params = self.scenario.params.replace(capture_radius=params.capture_radius)
+        for name, value in (("dt", dt), ("max_time", max_time)):
+            if not (_is_real(value) and np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        low, high = np.asarray(initial_distance, dtype=np.float64).reshape(2)
+        if not (np.isfinite(high) and params.capture_radius < low <= high):
+            raise ValueError(
+                f"initial_distance must be (low, high) with capture_radius "
+                f"({params.capture_radius}) < low <= high, got {initial_distance!r}"
+            )
+        if not (_is_real(capture_bonus) and np.isfinite(capture_bonus)):
+            raise ValueError(f"capture_bonus must be finite, got {capture_bonus!r}")
+        if reward_shaping is not None and not callable(reward_shaping):
+            raise TypeError(
+                f"reward_shaping must be a callable Φ(state) or None, got {reward_shaping!r}"
+            )
+        if not (_is_real(shaping_gamma) and 0.0 < shaping_gamma <= 1.0):
+            raise ValueError(f"shaping_gamma must be in (0, 1], got {shaping_gamma!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, got "
+                f"{render_mode!r}"
+            )
+
+        self._base_params = params
+        self.params = params
+        self.dt = float(dt)
+        self.max_time = float(max_time)
+        self.max_steps = core.horizon_steps(self.dt, self.max_time)
+        self.horizon = self.max_steps * self.dt
+        self.initial_distance = (float(low), float(high))
+        farthest_start = float(high)
+        if self.scenario is not None:
+            start = self.scenario.initial_state
+            farthest_start = max(high, float(np.hypot(*(start[4:6] - start[0:2]))))
+        default_bound = core.default_max_distance(params, self.horizon, farthest_start)
+        if max_distance is None:
+            max_distance = default_bound
+        elif not (_is_real(max_distance) and default_bound <= max_distance < np.inf):
+            raise ValueError(
+                f"max_distance must be at least {default_bound:.6g} (the farthest the default "
+                f"initial states can drift apart by the time limit), got {max_distance!r}"
+            )
+        self.max_distance = float(max_distance)
+        self.capture_bonus = float(capture_bonus)
+        self.reward_shaping = reward_shaping
+        self.shaping_gamma = float(shaping_gamma)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.dt))}
+
+        self.possible_agents = list(core.AGENTS)
+        self.agents: list[str] = []
+        low_obs, high_obs = core.observation_bounds(params, self.max_distance)
+        self._observation_spaces = {
+            agent: spaces.Box(low_obs, high_obs, dtype=np.float32) for agent in core.AGENTS
+        }
+        self._action_spaces = {
+            agent: spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32) for agent in core.AGENTS
+        }
+        speed = params.pursuer_max_speed
+        self.state_space = spaces.Box(
+            np.array([-np.inf, -np.inf, -speed, -speed, -np.inf, -np.inf]),
+            np.array([np.inf, np.inf, speed, speed, np.inf, np.inf]),
+            dtype=np.float64,
+        )
+
+        self._np_random: np.random.Generator | None = None
+        self._state: FloatArray | None = None
+        self._steps = 0
+        self._time = 0.0
+        self._capture_time: float | None = None
+        self._potential = 0.0
+        self._renderer: Any = None
+        if render_mode is not None:
+            from pe_env.render import Renderer
+
+            self._renderer = Renderer(render_mode, self.metadata["render_fps"])
+
+    # ---- spaces and randomness ---------------------------------------------------------------
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        """The (cached) observation space of ``agent``; see the class docstring."""
+        return self._observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        """The (cached) action space of ``agent``: ``Box(-1, 1, (2,), float32)``."""
+        return self._action_spaces[agent]
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The generator of every random draw of the env (seeded by ``reset(seed=...)``)."""
+        if self._np_random is None:
+            self._np_random, _ = seeding.np_random()
+        return self._np_random
+
+    @np_random.setter
+    def np_random(self, value: np.random.Generator) -> None:
+        self._np_random = value
+
+    # ---- the game ----------------------------------------------------------------------------
+
+    def reset(
+        self, seed: int | None = None, options: Mapping[str, Any] | None = None
+    ) -> tuple[dict[str, npt.NDArray[np.float32]], dict[str, dict[str, Any]]]:
+        """Start an episode; see "Starting State" in the class docstring for the options."""
+        if seed is not None:
+            self._np_random, _ = seeding.np_random(seed)
+        options = dict(options or {})
+        params = self._base_params
+        state: npt.ArrayLike | None = None
+        if self.scenario is not None:
+            state = self.scenario.initial_state
+        if options.get("scenario") is not None:
+            scenario = _scenario(options["scenario"])
+            params = scenario.params.replace(capture_radius=self._base_params.capture_radius)
+            if params.pursuer_max_speed > self._base_params.pursuer_max_speed:
+                raise ValueError(
+                    f"scenario {scenario.name!r} has pursuer_max_speed "
+                    f"{params.pursuer_max_speed:g}, beyond this env's observation bound "
+                    f"({self._base_params.pursuer_max_speed:g}): build the env with "
+                    f"scenario={scenario.name!r} (or params with that speed)"
+                )
+            state = scenario.initial_state
+        if options.get("state") is not None:
+            state = options["state"]
+        if state is None:
+            state = core.sample_initial_states(self.np_random, params, 1, self.initial_distance)[0]
+        state = core.validate_state(state, params, self.max_distance, self.horizon)
+        potential = self._phi(state)
+
+        self.params = params
+        self._state = state
+        self._steps = 0
+        self._time = 0.0
+        self._capture_time = None
+        self._potential = potential
+        self.agents = list(core.AGENTS)
+        if self._renderer is not None:
+            self._renderer.reset(state)
+            if self.render_mode == "human":
+                self.render()
+        return self._observations(), self._infos()
+
+    def step(
+        self, actions: Mapping[str, npt.ArrayLike]
+    ) -> tuple[
+        dict[str, npt.NDArray[np.float32]],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        """Play one step of ``dt``; ``actions`` maps each agent to its action."""
+        if self._state is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.agents:
+            raise RuntimeError("the episode is over (capture or time limit): call reset()")
+        unknown = set(actions) - set(core.AGENTS)
+        if unknown:
+            raise ValueError(
+                f"actions for unknown agents {sorted(unknown)}: agents are {core.AGENTS}"
+            )
+        for agent in core.AGENTS:
+            if agent not in actions:
+                raise ValueError(
+                    f"no action for {agent}: step() needs one for each of {core.AGENTS}"
+                )
+        pursuer_action = core.validate_action(actions["pursuer"], "pursuer")
+        evader_action = core.validate_action(actions["evader"], "evader")
+
+        result = core.transition(
+            self._state[None], pursuer_action[None], evader_action[None], self.dt, self.params
+        )
+        next_state = result.state[0]
+        captured = bool(result.captured[0])
+        elapsed = float(result.elapsed[0])
+        reward = float(core.pursuer_reward(elapsed, captured, self.capture_bonus))
+        potential = 0.0 if captured else self._phi(next_state)
+        if self.reward_shaping is not None:
+            reward += self.shaping_gamma * potential - self._potential
+
+        self._state = next_state
+        self._potential = potential
+        self._steps += 1
+        self._time += elapsed
+        if captured:
+            self._capture_time = self._time
+        truncated = not captured and self._steps >= self.max_steps
+        if captured or truncated:
+            self.agents = []
+        if self._renderer is not None:
+            self._renderer.record(next_state)
+            if self.render_mode == "human":
+                self.render()
+        rewards = {"pursuer": reward, "evader": -reward}
+        terminations = dict.fromkeys(core.AGENTS, captured)
+        truncations = dict.fromkeys(core.AGENTS, truncated)
+        return self._observations(), rewards, terminations, truncations, self._infos()
+
+    def state(self) -> FloatArray:
+        """The raw state ``(xP, yP, vPx, vPy, xE, yE)``, a float64 (6,) copy."""
+        if self._state is None:
+            raise RuntimeError("call reset() before state()")
+        return self._state.copy()
+
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        """An RGB frame (H, W, 3) uint8 in ``"rgb_array"`` mode; draws the window in ``"human"``."""
+        if self._renderer is None:
+            logger.warn(
+                "render() was called without a render_mode: pass render_mode='rgb_array' or "
+                "'human' to the constructor"
+            )
+            return None
+        if self._state is None:
+            raise RuntimeError("call reset() before render()")
+        return self._renderer.render(self._state, self.params, self._time, self._capture_time)
+
+    def close(self) -> None:
+        """Close the render window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+
+    # ---- helpers -----------------------------------------------------------------------------
+
+    def _phi(self, state: FloatArray) -> float:
+        if self.reward_shaping is None:
+            return 0.0
+        value = float(self.reward_shaping(state.copy()))
+        if not np.isfinite(value):
+            raise ValueError(f"reward_shaping returned {value} (must be finite) at state {state}")
+        return value
+
+    def _observations(self) -> dict[str, npt.NDArray[np.float32]]:
+        assert self._state is not None
+        space = self._observation_spaces["pursuer"]
+        # The clip only absorbs float rounding: validate_state guarantees the bounds.
+        obs = np.clip(core.observe(self._state).astype(np.float32), space.low, space.high)
+        return {agent: obs.copy() for agent in core.AGENTS}
+
+    def _infos(self) -> dict[str, dict[str, Any]]:
+        captured = self._capture_time is not None
+        return {
+            agent: {"time": self._time, "captured": captured, "capture_time": self._capture_time}
+            for agent in core.AGENTS
+        }
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _scenario(scenario: str | Scenario) -> Scenario:
+    if isinstance(scenario, Scenario):
+        return scenario
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {scenario!r}: choose one of {sorted(SCENARIOS)}")
+    return SCENARIOS[scenario]
+
+
+parallel_env = PursuitEvasionParallelEnv
+"""``parallel_env(**kwargs)``: the PettingZoo parallel environment (PettingZoo naming)."""

@@ -1,0 +1,271 @@
+"""Policies that play one role of the game, and the registry of opponents known by name.
+
+A policy acts from *raw* states ``(xP, yP, vPx, vPy, xE, yE)`` and returns actions in the
+environments' convention (a vector in the unit disk, scaled by ``pursuer_max_accel`` for the
+pursuer's thrust or by ``evader_max_speed`` for the evader's velocity). A role environment's
+``opponent`` is a :class:`Policy` object or a registered name:
+
+====================  ===============================  ===============================
+name                  pursuer                          evader
+====================  ===============================  ===============================
+``"random"``          :class:`RandomPolicy`            :class:`RandomPolicy`
+``"straight"``        :class:`StraightPolicy`          :class:`StraightPolicy`
+``"nash"``            ``NashPursuer``                  ``NashEvader``
+``"nash_open_loop"``  ``NashPursuerOpenLoop``          ``NashEvaderOpenLoop``
+``"pure_pursuit"``    ``PurePursuit``                  --
+``"pure_evasion"``    --                               ``PureEvasion``
+====================  ===============================  ===============================
+
+The last four are ``baselines.policies:<class>`` strings, imported the first time they are used.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from collections.abc import Callable
+from typing import Any, Literal, Protocol, runtime_checkable
+
+import numpy as np
+import numpy.typing as npt
+
+from pe_env.params import GameParams
+
+__all__ = [
+    "Policy",
+    "RandomPolicy",
+    "StraightPolicy",
+    "make_policy",
+    "register_opponent",
+    "registered_opponents",
+]
+
+FloatArray = npt.NDArray[np.float64]
+Role = Literal["pursuer", "evader"]
+Factory = Callable[..., "Policy"]
+_ROLES: tuple[Role, Role] = ("pursuer", "evader")
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """What a role environment needs of an opponent (and what the baselines implement).
+
+    ``act`` maps a raw state (6,) to an action (2,), or a batch (N, 6) to (N, 2). ``reset`` is
+    called with the episode's initial state(s) before the first ``act``; ``mask`` (N,) bool says
+    which rows of a batch start a new episode (None: all). Stateless policies do nothing in
+    ``reset``; open-loop planners plan there.
+
+    Optionally, a stochastic policy has a ``seed(seed)`` method: the role environments call it on
+    ``reset(seed=...)`` with a seed derived from theirs, so that the whole game is reproducible.
+    """
+
+    def act(self, states: FloatArray) -> FloatArray: ...
+
+    def reset(self, states: FloatArray, mask: npt.NDArray[np.bool_] | None = None) -> None: ...
+
+
+def _batch(states: npt.ArrayLike) -> tuple[FloatArray, bool]:
+    """(6,) or (N, 6) -> ((N, 6) float64, whether the input was a single state)."""
+    array = np.asarray(states, dtype=np.float64)
+    if array.ndim not in (1, 2) or array.shape[-1] != 6:
+        raise ValueError(f"states must have shape (6,) or (N, 6), got {array.shape}")
+    return array.reshape(-1, 6), array.ndim == 1
+
+
+class RandomPolicy:
+    """Actions uniform in the unit disk, for either role.
+
+    Args:
+        params: the game (unused; accepted like every policy's).
+        dt: the env's control period (unused).
+        seed: seed of the policy's own generator; or
+        np_random: a generator to draw from (takes precedence over ``seed``).
+
+    ``seed(seed)`` replaces the generator; the role environments call it on ``reset(seed=...)``.
+    """
+
+    def __init__(
+        self,
+        params: GameParams | None = None,
+        dt: float | None = None,
+        seed: int | np.random.SeedSequence | None = None,
+        np_random: np.random.Generator | None = None,
+    ) -> None:
+        self.params = params
+        self.np_random = np_random if np_random is not None else np.random.default_rng(seed)
+
+    def seed(self, seed: int | np.random.SeedSequence | None = None) -> None:
+        """Restart the policy's generator from ``seed``."""
+        self.np_random = np.random.default_rng(seed)
+
+    def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
+        """Nothing to plan."""
+
+    def act(self, states: npt.ArrayLike) -> FloatArray:
+        batch, single = _batch(states)
+        u = self.np_random.random((len(batch), 2))
+        radius = np.sqrt(u[:, 0])
+        angle = 2.0 * np.pi * u[:, 1]
+        actions = np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=-1)
+        return actions[0] if single else actions
+
+
+class StraightPolicy:
+    """Full effort along a heading fixed at :meth:`reset`: the line of sight from P to E then.
+
+    As a pursuer it thrusts at full ``pursuer_max_accel`` towards where the evader was at reset; as
+    an evader it runs at full ``evader_max_speed`` straight away from where the pursuer was at
+    reset. If the agents coincide the heading is +x. Calling :meth:`act` before :meth:`reset`, or
+    with a batch of another size, fixes the heading from the states it is given.
+    """
+
+    def __init__(self, params: GameParams | None = None, dt: float | None = None) -> None:
+        self.params = params
+        self._heading: FloatArray | None = None
+
+    def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
+        batch, _ = _batch(states)
+        line_of_sight = batch[:, 4:6] - batch[:, 0:2]
+        norm = np.linalg.norm(line_of_sight, axis=1, keepdims=True)
+        heading = np.where(norm > 0.0, line_of_sight / np.where(norm > 0.0, norm, 1.0), [1.0, 0.0])
+        if mask is None or self._heading is None or len(self._heading) != len(batch):
+            self._heading = heading
+        else:
+            rows = np.asarray(mask, dtype=bool).reshape(-1)
+            self._heading[rows] = heading[rows]
+
+    def act(self, states: npt.ArrayLike) -> FloatArray:
+        batch, single = _batch(states)
+        if self._heading is None or len(self._heading) != len(batch):
+            self.reset(batch)
+        assert self._heading is not None
+        actions = self._heading.copy()
+        return actions[0] if single else actions
+
+
+# name -> {role: factory or "module:attr" or None}
+_REGISTRY: dict[str, dict[Role, Factory | str | None]] = {}
+
+
+def register_opponent(
+    name: str,
+    pursuer_factory: Factory | str | None,
+    evader_factory: Factory | str | None,
+) -> None:
+    """Make ``name`` usable as ``opponent=name`` in the role envs and in :func:`make_policy`.
+
+    Args:
+        name: the opponent's name; registering a name again replaces it.
+        pursuer_factory, evader_factory: the policy for each role: a callable
+            ``(params, **kwargs) -> Policy`` (a class works), a ``"module:attr"`` string naming one
+            (imported on first use, so registering costs nothing), or None if the name has no
+            policy for that role.
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"an opponent name must be a non-empty string, got {name!r}")
+    factories = {"pursuer": pursuer_factory, "evader": evader_factory}
+    for role, factory in factories.items():
+        if factory is None or callable(factory):
+            continue
+        if not isinstance(factory, str) or factory.count(":") != 1:
+            raise ValueError(
+                f"the {role} factory of opponent {name!r} must be a callable, a 'module:attr' "
+                f"string or None, got {factory!r}"
+            )
+    if pursuer_factory is None and evader_factory is None:
+        raise ValueError(f"opponent {name!r} needs a policy for at least one role")
+    _REGISTRY[name] = factories  # type: ignore[assignment]
+
+
+def registered_opponents() -> list[str]:
+    """The registered opponent names, sorted."""
+    return sorted(_REGISTRY)
+
+
+def _resolve(name: str, role: Role, factory: Factory | str) -> Factory:
+    if callable(factory):
+        return factory
+    module_name, attr = factory.split(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as error:
+        raise ImportError(
+            f"opponent {name!r} ({role}) is {factory!r}, but module {module_name!r} could not be "
+            f"imported: {error}. Install or add that module, or pass a policy object instead."
+        ) from error
+    try:
+        resolved = getattr(module, attr)
+    except AttributeError as error:
+        raise ImportError(
+            f"opponent {name!r} ({role}) is {factory!r}, but {module_name!r} has no {attr!r}"
+        ) from error
+    _REGISTRY[name][role] = resolved
+    return resolved
+
+
+def make_policy(
+    name_or_policy: str | Policy, role: Role, params: GameParams, **kwargs: Any
+) -> Policy:
+    """The policy for ``role``: ``name_or_policy`` itself if it is a policy object, else the
+    registered name's factory called as ``factory(params, **kwargs)``.
+
+    The keyword arguments (e.g. ``seed`` for "random") are for the factory; a policy object is
+    returned as is and they are ignored. ``dt`` (the env's control period, which the envs and
+    :func:`pe_env.rollout.rollout` pass) is only an offer: a factory whose signature takes no
+    ``dt`` is called without it.
+    """
+    if role not in _ROLES:
+        raise ValueError(f"role must be 'pursuer' or 'evader', got {role!r}")
+    if isinstance(name_or_policy, type):
+        raise TypeError(
+            f"{name_or_policy.__name__} is a class: pass an instance, e.g. "
+            f"{name_or_policy.__name__}(params), or a registered name"
+        )
+    if not isinstance(name_or_policy, str):
+        if not isinstance(name_or_policy, Policy):
+            raise TypeError(
+                f"a {role} policy must be a registered name ({', '.join(registered_opponents())}) "
+                f"or an object with act(states) and reset(states, mask=None) methods, got "
+                f"{name_or_policy!r}"
+            )
+        return name_or_policy
+    if name_or_policy not in _REGISTRY:
+        raise ValueError(
+            f"unknown opponent {name_or_policy!r}: registered names are "
+            f"{', '.join(registered_opponents())} (add one with pe_env.register_opponent)"
+        )
+    factory = _REGISTRY[name_or_policy][role]
+    if factory is None:
+        other = [r for r in _ROLES if _REGISTRY[name_or_policy][r] is not None]
+        raise ValueError(
+            f"opponent {name_or_policy!r} has no {role} policy (it is {' and '.join(other)} only)"
+        )
+    resolved = _resolve(name_or_policy, role, factory)
+    if "dt" in kwargs and not _accepts(resolved, "dt"):
+        kwargs = {key: value for key, value in kwargs.items() if key != "dt"}
+    return resolved(params, **kwargs)
+
+
+def _accepts(factory: Factory, keyword: str) -> bool:
+    """Whether ``factory`` can be called with ``keyword=...`` (True if its signature is unknown)."""
+    try:
+        parameters = inspect.signature(factory).parameters.values()
+    except (TypeError, ValueError):
+        return True
+    return any(
+        p.kind is inspect.Parameter.VAR_KEYWORD
+        or (p.name == keyword and p.kind is not inspect.Parameter.POSITIONAL_ONLY)
+        for p in parameters
+    )
+
+
+register_opponent("random", RandomPolicy, RandomPolicy)
+register_opponent("straight", StraightPolicy, StraightPolicy)
+register_opponent("nash", "baselines.policies:NashPursuer", "baselines.policies:NashEvader")
+register_opponent(
+    "nash_open_loop",
+    "baselines.policies:NashPursuerOpenLoop",
+    "baselines.policies:NashEvaderOpenLoop",
+)
+register_opponent("pure_pursuit", "baselines.policies:PurePursuit", None)
+register_opponent("pure_evasion", None, "baselines.policies:PureEvasion")

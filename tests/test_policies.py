@@ -1,0 +1,125 @@
+"""Expert and heuristic policies: shapes, conventions, and that they play the game as documented."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from baselines.nash import solve
+from baselines.policies import (
+    NashEvader,
+    NashEvaderOpenLoop,
+    NashPursuer,
+    NashPursuerOpenLoop,
+    PureEvasion,
+    PurePursuit,
+)
+from pe_env import SCENARIOS, GameParams
+from pe_env.policy import make_policy
+from pe_env.rollout import rollout
+
+PARAMS = GameParams(pursuer_max_accel=1.0, pursuer_max_speed=2.0, evader_max_speed=0.5)
+ALL = (NashPursuer, NashEvader, NashPursuerOpenLoop, NashEvaderOpenLoop, PurePursuit, PureEvasion)
+
+
+def _random_states(n: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    states = np.zeros((n, 6))
+    speed = rng.uniform(0, PARAMS.pursuer_max_speed, n)
+    angle = rng.uniform(-np.pi, np.pi, n)
+    states[:, 2] = speed * np.cos(angle)
+    states[:, 3] = speed * np.sin(angle)
+    states[:, 4:6] = rng.uniform(-6, 6, (n, 2))
+    return states
+
+
+@pytest.mark.parametrize("cls", ALL)
+def test_shapes_and_action_bounds(cls):
+    policy = cls(PARAMS)
+    states = _random_states(16)
+    policy.reset(states)
+    batch = policy.act(states)
+    assert batch.shape == (16, 2)
+    assert np.all(np.isfinite(batch))
+    assert np.all(np.linalg.norm(batch, axis=1) <= 1.0 + 1e-12)
+    single_policy = cls(PARAMS)
+    single_policy.reset(states[3])
+    single = single_policy.act(states[3])
+    assert single.shape == (2,)
+    np.testing.assert_allclose(single, batch[3], atol=1e-12)
+
+
+@pytest.mark.parametrize("cls", ALL)
+def test_bad_state_shape_is_rejected(cls):
+    with pytest.raises(ValueError, match="shape"):
+        cls(PARAMS).act(np.zeros(5))
+
+
+def test_heuristics_point_along_the_line_of_sight():
+    state = np.array([1.0, 2.0, 0.3, -0.1, 4.0, 6.0])
+    line_of_sight = np.array([3.0, 4.0]) / 5.0
+    np.testing.assert_allclose(PurePursuit(PARAMS).act(state), line_of_sight)
+    np.testing.assert_allclose(PureEvasion(PARAMS).act(state), line_of_sight)
+    coincident = np.array([1.0, 1.0, 0.0, 0.0, 1.0, 1.0])
+    np.testing.assert_array_equal(PurePursuit(PARAMS).act(coincident), [0.0, 0.0])
+
+
+def test_nash_actions_follow_the_solver_headings():
+    states = _random_states(32, seed=1)
+    sol = solve(states, PARAMS)
+    evader = NashEvader(PARAMS).act(states)
+    np.testing.assert_allclose(np.arctan2(evader[:, 1], evader[:, 0]), sol.evader_heading, atol=1e-9)
+    pursuer = NashPursuer(PARAMS).act(states)
+    thrusting = np.linalg.norm(pursuer, axis=1) > 0
+    # Re-planned: full thrust along theta_P*, except in case 2 once the plan is at the cap.
+    np.testing.assert_allclose(
+        np.angle(np.exp(1j * (np.arctan2(pursuer[:, 1], pursuer[:, 0]) - sol.pursuer_heading)))[
+            thrusting
+        ],
+        0.0,
+        atol=1e-9,
+    )
+    assert np.all(thrusting[sol.case == 1])
+
+
+def test_open_loop_pursuer_coasts_after_reaching_the_cap():
+    pursuer = NashPursuerOpenLoop(PARAMS)
+    start = SCENARIOS["II"].initial_state
+    pursuer.reset(start)
+    assert np.linalg.norm(pursuer.act(start)) == pytest.approx(1.0)
+    at_cap = start.copy()
+    at_cap[2:4] = [0.0, PARAMS.pursuer_max_speed]
+    np.testing.assert_array_equal(pursuer.act(at_cap), [0.0, 0.0])
+
+
+def test_open_loop_mask_replans_only_selected_rows():
+    states = _random_states(4, seed=2)
+    evader = NashEvaderOpenLoop(PARAMS)
+    evader.reset(states)
+    before = evader.act(states).copy()
+    moved = states.copy()
+    moved[:, 4] += 3.0
+    evader.reset(moved, mask=np.array([True, False, False, False]))
+    after = evader.act(moved)
+    np.testing.assert_array_equal(after[1:], before[1:])
+    np.testing.assert_allclose(after[0], NashEvader(PARAMS).act(moved[0]), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["nash", "nash_open_loop"])
+def test_opponent_names_resolve_to_baselines(name):
+    assert isinstance(make_policy(name, "pursuer", PARAMS), (NashPursuer, NashPursuerOpenLoop))
+    assert isinstance(make_policy(name, "evader", PARAMS), (NashEvader, NashEvaderOpenLoop))
+    assert isinstance(make_policy("pure_pursuit", "pursuer", PARAMS), PurePursuit)
+    assert isinstance(make_policy("pure_evasion", "evader", PARAMS), PureEvasion)
+
+
+@pytest.mark.parametrize("scenario", ["I", "II"])
+def test_open_loop_nash_vs_nash_ends_at_the_value(scenario):
+    """Planned at reset and followed, the game ends at V(x0) within the step size."""
+    sc = SCENARIOS[scenario]
+    dt = 0.01
+    params = sc.params.replace(capture_radius=1e-3)
+    value = float(solve(sc.initial_state, params).capture_time)
+    episode = rollout(params, "nash_open_loop", "nash_open_loop", sc.initial_state, dt=dt)
+    assert episode.captured
+    assert abs(episode.capture_time - value) <= 2 * dt
