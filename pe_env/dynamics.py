@@ -25,18 +25,21 @@ dynamics ``v' = u`` off the cap, ``v' = u - (u·v̂)v̂`` on the cap while ``u·
   = t + (1/c) log1p(k² expm1(-2ct) / (1 + k²))``, written in forms that stay accurate for
   ``ct -> 0`` and ``ψ0 -> 0``. With zero thrust once the cap is reached the pursuer coasts straight,
   which is eq. (op').
+* Rounding at the cap: speeds computed on the cap are stored as ``v̄_P (1 - 2^-48)`` (so no norm
+  evaluates above ``v̄_P``), and a speed within ``2^-46`` (relative) of ``v̄_P`` counts as on the
+  cap. These relative ``~1e-14`` offsets are the only departures from the exact solution beyond
+  floating-point rounding.
 
 Evader (single integrator): ``p_E(t) = p_E0 + w t`` (eq. (et)).
 
 Capture (:func:`step`): the first ``t`` in ``[0, dt]`` with ``|p_E(t) - p_P(t)| <= r``. The relative
 position ``d(t) = p_E(t) - p_P(t)`` is C¹ with ``|d''| <= A`` (the pursuer's acceleration is ``u``
-off the cap and its tangential part on it), so on any interval ``[a, b]`` of width ``h`` the chord
-``L`` between ``d(a)`` and ``d(b)`` satisfies ``|d(t) - L(t)| <= A (t-a)(b-t)/2 <= A h²/8``, and
-``dist(0, chord) - A h²/8`` is a rigorous lower bound of ``|d|`` on ``[a, b]``. Moreover
-``f = |d|² - r²`` has ``f'' = 2|d'|² + 2 d·d'' >= 2(|d'|² - A|d|)``, so ``f`` is convex on intervals
-where the relative speed is large enough, and there Newton's method started at the left end is a
-conservative advancement (the tangent is below ``f``) that converges to the first contact. See
-:func:`step` for how both are combined.
+off the cap and its tangential part on it). Hence, for ``s >= 0``,
+``|d(t + s)| >= |d(t) + d'(t) s| - A s²/2`` (Taylor), which drives a conservative advancement
+toward the first contact that never steps over it, and on any interval ``[a, b]`` of width ``h``
+the chord ``L`` between ``d(a)`` and ``d(b)`` satisfies ``|d - L| <= A (t-a)(b-t)/2 <= A h²/8``, so
+``dist(0, chord) - A h²/8`` is a rigorous lower bound of ``|d|`` on ``[a, b]`` (the early-out of a
+whole step, and a branch-and-bound fallback). See :func:`step`.
 
 Arrays returned by :func:`propagate` and :func:`step` are column-major (Fortran-ordered) ``(N, 6)``
 arrays: each state component is contiguous, which makes the next call cheap. Use
@@ -45,6 +48,7 @@ arrays: each state component is contiguous, which makes the next call cheap. Use
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -64,27 +68,36 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-# Speed bookkeeping on the cap. A speed is "on the cap" once its square exceeds
-# v̄² (1 - _CAP_REL); velocities computed on the cap (the slide) and speeds above that threshold in
-# the input are given the norm v̄ (1 - _SPEED_MARGIN). Rounding then never takes a stored speed
-# above v̄, however the norm is evaluated (hypot, sqrt of a sum of squares), and zero thrust never
-# counts as sliding. The margin (3.6e-15 relative) is far below any tolerance of the tests.
+# Speed bookkeeping on the cap (relative to v̄, far below any tolerance of interest):
+# * velocities computed on the cap, and input speeds found above it, get the norm
+#   v̄ (1 - _SPEED_MARGIN), so that rounding never takes a stored speed above v̄, however the norm is
+#   evaluated (hypot, sqrt of a sum of squares);
+# * a row starts on the cap when its speed² exceeds v̄² (1 - _ON_CAP_REL) (this includes the
+#   stored speeds), and then slides from t = 0 if u·v > 0;
+# * a free-phase speed² above v̄² (1 - _OVER_CAP_REL) at the end of the interval means that the
+#   cap was reached (or is exceeded by rounding) before it. Stored speeds are below that, so zero
+#   or inward thrust on the cap stays on the cheap free-phase path.
 _SPEED_MARGIN = 2.0**-48
-_CAP_REL = 2.0**-49
-# Rows per block of the batched kernels: keeps the temporaries in cache (about 2x faster than one
-# pass over 65536 rows on the 2-core reference box).
-_CHUNK = 16384
+_ON_CAP_REL = 2.0**-45
+_OVER_CAP_REL = 2.0**-49
+_TINY_THRUST = 1e-100  # |u| / v̄ below which a thrust counts as zero on the cap
+# Rows per block of the batched kernels: temporaries of 64 KiB stay in cache and on the heap
+# (larger ones are returned to the OS by glibc after use and page-fault again at every step).
+_CHUNK = 8192
 
-# Capture search (see `step`). Each grid window is split into `_SPLIT` sub-intervals.
+
+# Capture search (see `step`). Stage 1, conservative advancement: iterations before a row is
+# handed to stage 2 (transversal contacts take 2-6).
+_ADVANCE_ITERATIONS = 12
+# Stage 1 contact: a step below _TIME_TOL * (1 + dt), or a gap |d| - r below _POS_TOL times the
+# scale of the positions (the rounding of |d| itself).
+_TIME_TOL = 2.0**-50
+# Stage 2, grid: each window is split into _SPLIT sub-intervals; bounded iteration count.
 _SPLIT = 8
+_MAX_GRID_ITERATIONS = 200
 # Finest grid level: the chord error A h²/8 is below _POS_TOL times the scale of the positions,
 # i.e. at the level of the rounding of the positions themselves.
-_POS_TOL = 2.0**-48
-# Newton has converged when its step is below _TIME_TOL * (1 + dt).
-_TIME_TOL = 2.0**-50
-# Hard cap on the search's iterations. Transversal contacts take ~5, the worst (double roots of
-# |d|² - r², e.g. point capture r = 0, where Newton converges linearly) about 55.
-_MAX_SEARCH_ITERATIONS = 200
+_POS_TOL = 2.0**-50
 
 
 def project_to_unit_disk(a: ArrayLike) -> FloatArray:
@@ -131,10 +144,10 @@ def _time_to_cap(vx, vy, ux, uy, a, vmax):
     """Positive root of ``a t² + 2 b t + c = 0``, ``a = |u|² > 0``, ``b = u·v``, ``c = |v|² - v̄²``.
 
     ``c`` is clamped to ``<= 0`` (a speed above the cap by rounding counts as on the cap), so the
-    roots have opposite signs (product ``c/a <= 0``) and ``b² - ac >= 0``. With the cancellation-free
-    ``q = -(b + sign(b) √(b² - ac))`` the roots are ``q/a`` and ``c/q``; the positive one is their
-    ``fmax`` (which also skips the ``0/0`` of ``c/q`` when ``b = c = 0``: on the cap with
-    perpendicular thrust, root ``q/a = 0``).
+    roots have opposite signs (product ``c/a <= 0``) and ``b² - ac >= 0``. With the
+    cancellation-free ``q = -(b + sign(b) √(b² - ac))`` the roots are ``q/a`` and ``c/q``; the
+    positive one is their ``fmax`` (which also skips the ``0/0`` of ``c/q`` when ``b = c = 0``: on
+    the cap with perpendicular thrust, root ``q/a = 0``).
     """
     b = ux * vx + uy * vy
     c = np.minimum(vx * vx + vy * vy - vmax * vmax, 0.0)
@@ -142,85 +155,126 @@ def _time_to_cap(vx, vy, ux, uy, a, vmax):
     return np.fmax(q / a, c / q)
 
 
-def _motion(px, py, vx, vy, ux, uy, t, vmax):
+def _motion(px, py, vx, vy, ux, uy, t, vmax, out=None):
     """Closed-form pursuer motion on 1-D component arrays of equal length (module docstring).
 
-    ``t`` is an array of the same length or a scalar. Returns new arrays ``(px, py, vx, vy)`` at
-    time ``t``. The caller sets ``np.errstate(all="ignore")``.
+    ``t`` is an array of the same length or a scalar. Returns ``(px, py, vx, vy)`` at time ``t``,
+    written into ``out`` (four arrays of that length) when given, else into new arrays. The caller
+    sets ``np.errstate(all="ignore")``.
+
+    Rows on the cap with outward thrust slide from the start; the others move freely (eq. (pt)),
+    and those whose speed crosses the cap before ``t`` slide after ``t_sat`` (eq. (tptp)).
     """
-    cap2 = vmax * vmax * (1.0 - _CAP_REL)
-    s2 = vx * vx + vy * vy
-    if s2.max(initial=0.0) > cap2:  # a speed above the cap (rounding, bad input): back on it
-        over = np.flatnonzero(s2 > cap2)
-        scale = (vmax * (1.0 - _SPEED_MARGIN)) / np.sqrt(s2[over])
-        vx, vy = vx.copy(), vy.copy()
-        vx[over] *= scale
-        vy[over] *= scale
-    # Free phase over the whole interval, eq. (pt) and eq. (vpt): p0 + t (v0 + u t / 2), v0 + u t.
-    dvx = ux * t
-    dvy = uy * t
-    fpx = px + (vx + 0.5 * dvx) * t
-    fpy = py + (vy + 0.5 * dvy) * t
-    fvx = vx + dvx
-    fvy = vy + dvy
-    # The free-phase speed² is a convex function of t that starts <= v̄² (== only on the cap), so
-    # it is above v̄² at t exactly when the cap was reached before t: only those rows need t_sat
-    # and the slide. Zero thrust never gets here (its speed² stays <= cap2).
-    capped = np.flatnonzero(fvx * fvx + fvy * fvy > cap2)
-    if capped.size:
-        if capped.size == px.size:
-            cpx, cpy, cvx, cvy, cux, cuy, ct = px, py, vx, vy, ux, uy, t
-        else:
-            cpx, cpy, cvx, cvy = px[capped], py[capped], vx[capped], vy[capped]
-            cux, cuy = ux[capped], uy[capped]
-            ct = t[capped] if isinstance(t, np.ndarray) else t
-        a = cux * cux + cuy * cuy
-        t_sat = np.minimum(_time_to_cap(cvx, cvy, cux, cuy, a, vmax), ct)
-        # Free phase up to t_sat (eq. (pt)), then the slide for the rest.
-        svx = cvx + cux * t_sat
-        svy = cvy + cuy * t_sat
-        half = 0.5 * t_sat
-        spx = cpx + (cvx + svx) * half
-        spy = cpy + (cvy + svy) * half
-        out = _slide(spx, spy, svx, svy, cux, cuy, a, ct - t_sat, vmax)
-        if capped.size == px.size:
-            return out
-        fpx[capped], fpy[capped], fvx[capped], fvy[capped] = out
-    return fpx, fpy, fvx, fvy
+    if out is None:
+        out = tuple(np.empty_like(px) for _ in range(4))
+    fpx, fpy, fvx, fvy = out
+    vmax2 = vmax * vmax
+    # On the cap (up to the rounding margin) with u·v > 0: the slide from t = 0. The bound on
+    # u·v also keeps |u| > 1e-100 v̄ there (v̄/|u| must not overflow).
+    b = ux * vx + uy * vy
+    on = np.flatnonzero(
+        (vx * vx + vy * vy > vmax2 * (1.0 - _ON_CAP_REL)) & (b > _TINY_THRUST * vmax2)
+    )
+    n = px.size
+    if on.size == n:
+        return _slide(px, py, vx, vy, ux, uy, ux * ux + uy * uy, b, t, vmax, out)
+    # Free phase over the whole interval, eq. (vpt) and eq. (pt): v0 + u t, p0 + (v0 + v(t)) t / 2.
+    half_t = 0.5 * t
+    np.multiply(ux, t, out=fvx)
+    fvx += vx
+    np.multiply(uy, t, out=fvy)
+    fvy += vy
+    np.add(vx, fvx, out=fpx)
+    fpx *= half_t
+    fpx += px
+    np.add(vy, fvy, out=fpy)
+    fpy *= half_t
+    fpy += py
+    if on.size:
+        tt = t[on] if isinstance(t, np.ndarray) else t
+        ox, oy = ux[on], uy[on]
+        fpx[on], fpy[on], fvx[on], fvy[on] = _slide(
+            px[on], py[on], vx[on], vy[on], ox, oy, ox * ox + oy * oy, b[on], tt, vmax
+        )
+    # The free-phase speed² is a convex function of t that starts <= v̄², so it is above v̄² at t
+    # exactly when the cap was reached before t: those rows slide after t_sat.
+    crossing = fvx * fvx + fvy * fvy > vmax2 * (1.0 - _OVER_CAP_REL)
+    crossing[on] = False
+    crossing = np.flatnonzero(crossing)
+    if crossing.size:
+        _cross_cap(crossing, px, py, vx, vy, ux, uy, t, vmax, out)
+    return out
 
 
-def _slide(px, py, vx, vy, ux, uy, a, tau, vmax):
+def _cross_cap(rows, px, py, vx, vy, ux, uy, t, vmax, out):
+    """Rows of `_motion` whose free-phase speed ends above the cap: free until t_sat, then slide."""
+    fpx, fpy, fvx, fvy = out
+    cpx, cpy, cvx, cvy, cux, cuy = px[rows], py[rows], vx[rows], vy[rows], ux[rows], uy[rows]
+    ct = t[rows] if isinstance(t, np.ndarray) else t
+    a = cux * cux + cuy * cuy
+    t_sat = _time_to_cap(cvx, cvy, cux, cuy, a, vmax)  # inf or NaN for zero thrust
+    # Thrust below 1e-100 v̄ counts as zero (its effect is nil, and v̄/|u| would overflow).
+    late = ~(t_sat < ct) | (a < (_TINY_THRUST * vmax) ** 2)
+    if late.any():
+        # The cap is not reached before t: the speed is above the threshold only by rounding, or
+        # the input speed is above v̄ (then zero thrust coasts, inward thrust is free). Free
+        # phase, with the velocity put back on the cap; the other rows slide below.
+        z = rows[late]
+        scale = (vmax * (1.0 - _SPEED_MARGIN)) / np.sqrt(fvx[z] * fvx[z] + fvy[z] * fvy[z])
+        fvx[z] *= scale
+        fvy[z] *= scale
+        keep = ~late
+        rows = rows[keep]
+        if rows.size == 0:
+            return
+        cpx, cpy, cvx, cvy = cpx[keep], cpy[keep], cvx[keep], cvy[keep]
+        cux, cuy, a, t_sat = cux[keep], cuy[keep], a[keep], t_sat[keep]
+        ct = ct[keep] if isinstance(ct, np.ndarray) else ct
+    # Free phase up to t_sat, eq. (pt), then the slide for the rest.
+    svx = cvx + cux * t_sat
+    svy = cvy + cuy * t_sat
+    half = 0.5 * t_sat
+    spx = cpx + (cvx + svx) * half
+    spy = cpy + (cvy + svy) * half
+    fpx[rows], fpy[rows], fvx[rows], fvy[rows] = _slide(
+        spx, spy, svx, svy, cux, cuy, a, svx * cux + svy * cuy, ct - t_sat, vmax
+    )
+
+
+def _slide(px, py, vx, vy, ux, uy, a, dot, tau, vmax, out=None):
     """Slide on the cap from ``(p, v)``, ``|v| = v̄``, ``u·v >= 0``, ``a = |u|² > 0``, ``tau >= 0``.
 
     ``k = tan(ψ0/2) = (v × u) / (|v||u| + v·u)`` (half-angle formula, stable for ``v·u >= 0``;
     ``|v| = v̄`` up to rounding); ``tan(ψ/2) = k e^{-cτ}``;
     ``ψ0 - ψ = 2 atan(-k expm1(-cτ) / (1 + k² e^{-cτ}))`` (difference of arctangents);
     ``∫₀^τ cos ψ = τ + log1p(k² expm1(-2cτ) / (1 + k²)) / c``, ``c = A/v̄``, ``g = 1/c = v̄/A``.
-    Returns ``(px, py, vx, vy)``; the speed is ``v̄ (1 - _SPEED_MARGIN)`` up to rounding.
+    Returns ``(px, py, vx, vy)`` (into ``out`` if given); the speed is ``v̄ (1 - _SPEED_MARGIN)``
+    up to rounding.
     """
     a_norm = np.sqrt(a)
-    k = (vx * uy - vy * ux) / (vmax * a_norm + (vx * ux + vy * uy))
+    k = (vx * uy - vy * ux) / (vmax * a_norm + dot)
     g = vmax / a_norm
-    x = tau * (-1.0 / g)  # -c τ
-    e1 = np.exp(x)
-    em1 = np.expm1(x)
+    em1 = np.expm1(tau * (a_norm * (-1.0 / vmax)))  # e^{-cτ} - 1
+    e1 = em1 + 1.0  # e^{-cτ}; its absolute accuracy is all that is needed
     em2 = em1 * (e1 + 1.0)  # expm1(-2cτ) = (e^{-cτ} - 1)(e^{-cτ} + 1), accurate for cτ -> 0
     k2 = k * k
     kt = k * e1  # tan(ψ/2)
     kt2 = kt * kt
-    gv = (1.0 - _SPEED_MARGIN) * g / (1.0 + kt2)  # v̄ (1 - margin) / A / (1 + tan²(ψ/2))
+    gv = ((1.0 - _SPEED_MARGIN) * g) / (1.0 + kt2)  # v̄ (1 - margin) / A / (1 + tan²(ψ/2))
     cos_g = (1.0 - kt2) * gv  # cos ψ v̄ / A
     sin_g = (kt + kt) * gv  # sin ψ v̄ / A
     # v̄ ∫sin ψ / A = g² (ψ0 - ψ) and v̄ ∫cos ψ / A = g (τ + g log1p(...)).
-    int_sin = np.arctan(k * em1 / (1.0 + k2 * e1)) * (-2.0 * g * g)
+    int_sin = np.arctan(k * em1 / (1.0 + k2 * e1)) * (g * (-2.0 * g))
     int_cos = (tau + np.log1p(k2 * em2 / (1.0 + k2)) * g) * g
     # v = v̄ (cos ψ û - sin ψ û⊥), p = p1 + v̄ (∫cos ψ û - ∫sin ψ û⊥), û⊥ = (-ûy, ûx).
-    return (
-        px + int_cos * ux + int_sin * uy,
-        py + int_cos * uy - int_sin * ux,
-        cos_g * ux + sin_g * uy,
-        cos_g * uy - sin_g * ux,
-    )
+    if out is None:
+        out = tuple(np.empty_like(px) for _ in range(4))
+    ox, oy, ovx, ovy = out
+    np.add(px + int_cos * ux, int_sin * uy, out=ox)
+    np.subtract(py + int_cos * uy, int_sin * ux, out=oy)
+    np.add(cos_g * ux, sin_g * uy, out=ovx)
+    np.subtract(cos_g * uy, sin_g * ux, out=ovy)
+    return out
 
 
 def pursuer_motion(
@@ -296,12 +350,10 @@ def _advance_block(state, u, w, t, lo, hi, vmax, out_t):
     px, py, vx, vy, ex, ey = _rows_of(state, lo, hi)
     ux, uy = _rows_of(u, lo, hi)
     wx, wy = _rows_of(w, lo, hi)
-    out_t[0, lo:hi], out_t[1, lo:hi], out_t[2, lo:hi], out_t[3, lo:hi] = _motion(
-        px, py, vx, vy, ux, uy, tb, vmax
-    )
+    _motion(px, py, vx, vy, ux, uy, tb, vmax, out=tuple(out_t[j, lo:hi] for j in range(4)))
     np.add(ex, wx * tb, out=out_t[4, lo:hi])  # eq. (et)
     np.add(ey, wy * tb, out=out_t[5, lo:hi])
-    return tb, px, py, ex, ey, wx, wy
+    return tb, px, py, ex, ey
 
 
 def propagate(
@@ -339,7 +391,8 @@ class StepResult:
     Attributes:
         state: ``(N, 6)`` state at the end of the step, or at the capture instant for captured
             rows (equal to :func:`propagate` at ``capture_time``); column-major.
-        captured: ``(N,)`` bool: the distance reached ``capture_radius`` at some time in ``[0, dt]``.
+        captured: ``(N,)`` bool: the distance reached ``capture_radius`` at some time in
+            ``[0, dt]``.
         capture_time: ``(N,)`` float64 time since the start of the step of the first contact; NaN
             where not captured.
     """
@@ -368,53 +421,54 @@ def step(
     Returns:
         A :class:`StepResult`. A row already within the radius at ``t = 0`` is captured at 0.
 
-    Capture detection (first contact to ~1e-15 in time for transversal contacts; no tunnelling):
+    Capture detection (first contact to ~1e-13 in time for transversal contacts; no tunnelling).
+    With ``d(t) = p_E(t) - p_P(t)``, ``A = |u|``, ``r`` the capture radius:
 
-    1. Early-out on all rows: ``|d(t)| >= |d0| - (v̄_P + |w|) t - A t²/2``; rows with this bound
-       above ``r`` at ``t = dt`` are done. The few others are checked with the chord bound on
-       ``[0, dt]`` (module docstring), and the remaining candidates are searched, compressed.
-    2. Search, vectorised over the candidates with a bounded iteration count. Each row keeps
-       ``t_safe`` (no contact on ``[0, t_safe]``) and is in one of two modes:
+    1. Early-out on all rows: ``|d(t)| >= |d0| - (v̄_P + max|w|) t``; rows where that bound
+       stays above ``r`` up to ``dt`` are done. The few others get the chord bound on ``[0, dt]``
+       (``dist(0, [d0, d(dt)]) - A dt²/8 > r``: done) and the rest are searched, compressed.
+    2. Conservative advancement (vectorised over the candidates, at most 12 iterations): with
+       ``|d''| <= A``, ``|d(t + s)| >= |d + d' s| - A s²/2 >= |d| + (d̂·d') s - A s²/2`` for all
+       ``s >= 0``; each iteration advances to a point before the first ``s`` where these lower
+       bounds could reach ``r`` (`_safe_step`), so it never steps over a contact. Quadratic
+       convergence for transversal contacts, one step for straight head-on motion, and fast for
+       grazing ones too (the vector bound sees the tangential motion). A gap ``|d| - r`` below
+       ``~1e-15 (1 + |coordinates|)`` (the rounding of the positions) or a step below
+       ``~1e-15 (1 + dt)`` is the contact; a step past ``dt`` means no capture.
+    3. Rows still unresolved (none in the tests; very slow approaches) go to a chord-bound
+       branch-and-bound: the window after the last safe time is split into 8 sub-intervals whose
+       chord bounds are evaluated; cleared sub-intervals are skipped, the *first* one that may
+       touch is refined, down to sub-intervals so short that the chord error ``A h²/8`` is below
+       the rounding of the positions, where the contact is the entry of the chord into the disk
+       (a stable quadratic root) and a chord missing the disk clears the sub-interval.
+    4. Captured rows get their state from :func:`propagate` at the capture time; a row's result
+       does not depend on the other rows of the batch (bit for bit).
 
-       * grid: the window ``[t_safe, t_safe + H]`` is split into ``_SPLIT`` sub-intervals and
-         their chord bounds evaluated from the closed form. If none can touch, ``t_safe`` jumps to
-         the window's end and the window grows. Else the *first* sub-interval that may touch is
-         taken: if ``f = |d|² - r²`` is certified convex on it (``f'' >= 2(v_min² - A d_max) > 0``
-         from the relative velocities and distances at its ends) it goes to Newton mode; else the
-         search zooms into it, down to sub-intervals so short that the chord error ``A h²/8`` is
-         below the rounding of the positions, where the contact is the entry of the chord into the
-         disk (a stable quadratic root) and a chord that misses the disk clears the sub-interval.
-       * Newton on ``f`` from the left end of a convex sub-interval: every step is safe (the tangent
-         is below ``f``). It ends at a contact (step below ``~1e-15 (1 + dt)``, quadratic
-         convergence for transversal contacts) or, if the tangent's root leaves the sub-interval or
-         ``f' >= 0``, with the sub-interval cleared and the row back in grid mode.
-    3. Captured rows get their state from :func:`propagate` at the capture time.
-
-    Grazing contacts (a tangential touch: closest approach equal to ``r`` within ~1e-15 relative,
-    a set of measure zero) may be reported either way. With ``r = 0`` (point capture) a row is
-    captured when the agents pass within ~1e-15 of each other, e.g. head-on collisions.
+    Grazing contacts (a tangential touch, closest approach equal to ``r`` up to the tolerance
+    above, a set of measure zero) may be reported either way. With ``r = 0`` (point capture) a
+    row is captured when the agents pass within that tolerance of each other, e.g. head-on.
     """
     state, u, w, n, dt = _prepare(state, thrust, evader_velocity, dt)
     vmax = float(params.pursuer_max_speed)
     r = float(params.capture_radius)
-    vmax_margin = vmax * (1.0 + 1e-12)  # speeds are <= v̄ up to rounding
+    vmax_margin = vmax * (1.0 + 1e-12)  # stored speeds are <= v̄ up to rounding
     out_t = np.empty((6, n))
-    blocks = []
+    near = []
+    captured = np.zeros(n, dtype=bool)
+    capture_time = np.full(n, np.nan)
+    # |w| <= √2 max|w_i| (a cheap bound over the whole batch, for the early-out).
+    w_bound = math.sqrt(2.0) * float(np.abs(w).max()) if n else 0.0
     with np.errstate(all="ignore"):
         for lo in range(0, n, _CHUNK):
             hi = min(lo + _CHUNK, n)
-            tb, px, py, ex, ey, wx, wy = _advance_block(state, u, w, dt, lo, hi, vmax, out_t)
-            # Crude lower bound of the distance over the step: |d'| <= |vP| + |w| <= v̄ + |w|.
-            reach = r + (vmax_margin + np.sqrt(wx * wx + wy * wy)) * tb
+            tb, px, py, ex, ey = _advance_block(state, u, w, dt, lo, hi, vmax, out_t)
+            # Crude lower bound of the distance over the step: |d'| <= |vP| + |w| <= v̄ + max|w|.
+            reach = r + (vmax_margin + w_bound) * tb
             dx = ex - px
             dy = ey - py
-            near = np.flatnonzero(dx * dx + dy * dy <= reach * reach)
-            if near.size:
-                blocks.append(near + lo)
-        captured = np.zeros(n, dtype=bool)
-        capture_time = np.full(n, np.nan)
-        if blocks:
-            rows = np.concatenate(blocks)
+            near.append(np.flatnonzero(dx * dx + dy * dy <= reach * reach) + lo)
+        rows = np.concatenate(near) if near else np.zeros(0, dtype=np.intp)
+        if rows.size:
             _capture(state, u, w, dt, out_t, rows, vmax, r, captured, capture_time)
     out = out_t.T
     if np.any(captured):
@@ -424,7 +478,7 @@ def step(
 
 
 def _capture(state, u, w, dt, out_t, rows, vmax, r, captured, capture_time):
-    """Resolve the candidate ``rows`` of `step` (chord test on ``[0, dt]``, then the search)."""
+    """Resolve the candidate ``rows`` of `step`: inside at 0, chord test on ``[0, dt]``, search."""
     s = state[rows]
     px, py, vx, vy, ex, ey = (np.ascontiguousarray(s[:, j]) for j in range(6))
     ux, uy = u[rows, 0], u[rows, 1]
@@ -432,21 +486,21 @@ def _capture(state, u, w, dt, out_t, rows, vmax, r, captured, capture_time):
     t_end = dt[rows] if isinstance(dt, np.ndarray) else np.full(rows.size, dt)
     d0x, d0y = ex - px, ey - py
     d1x, d1y = out_t[4, rows] - out_t[0, rows], out_t[5, rows] - out_t[1, rows]
-    a_norm = np.sqrt(ux * ux + uy * uy)
     inside = d0x * d0x + d0y * d0y <= r * r
-    bound = r + 0.125 * a_norm * t_end * t_end
-    search = ~inside & (_segment_dist2(d0x, d0y, d1x, d1y) <= bound * bound)
+    # Chord bound over the whole step, widened by the distance tolerance of the search.
+    pos_tol = _POS_TOL * _position_scale(px, py, ex, ey, wx, wy, t_end, vmax, r)
+    bound = r + pos_tol + 0.125 * np.sqrt(ux * ux + uy * uy) * t_end * t_end
+    search = np.flatnonzero(~inside & (_segment_dist2(d0x, d0y, d1x, d1y) <= bound * bound))
     captured[rows[inside]] = True
     capture_time[rows[inside]] = 0.0
-    if not np.any(search):
-        return
-    k = np.flatnonzero(search)
-    hit, t_hit = _first_contact(
-        px[k], py[k], vx[k], vy[k], ux[k], uy[k], ex[k], ey[k], wx[k], wy[k], t_end[k],
-        d1x[k], d1y[k], wx[k] - out_t[2, rows[k]], wy[k] - out_t[3, rows[k]], vmax, r,
-    )  # fmt: skip
-    captured[rows[k[hit]]] = True
-    capture_time[rows[k[hit]]] = t_hit[hit]
+    if search.size:
+        k = search
+        hit, t_hit = _first_contact(
+            px[k], py[k], vx[k], vy[k], ux[k], uy[k], ex[k], ey[k], wx[k], wy[k], t_end[k],
+            vmax, r,
+        )  # fmt: skip
+        captured[rows[k[hit]]] = True
+        capture_time[rows[k[hit]]] = t_hit[hit]
 
 
 def _segment_dist2(lx, ly, rx, ry):
@@ -459,193 +513,192 @@ def _segment_dist2(lx, ly, rx, ry):
     return qx * qx + qy * qy
 
 
-def _convex(ax, ay, avx, avy, bx, by, bvx, bvy, a_norm, h):
-    """Whether ``f = |d|² - r²`` is certified convex on ``[a, b]`` (``h = b - a``).
+def _safe_step(dx, dy, dvx, dvy, a_norm, r):
+    """Conservative-advancement step from relative position ``d`` and velocity ``d'`` (``(n,)``).
 
-    ``|d'(t)| >= max(|d'(a)| - A(t-a), |d'(b)| - A(b-t)) >= (|d'(a)| + |d'(b)| - A h)/2 = v_min``
-    and ``|d| <= max(|d(a)|, |d(b)|) + A h²/8`` (chord bound), so ``f'' >= 2(v_min² - A d_max)``.
+    Returns ``(gap, s)``: ``gap = |d| - r`` and a step ``s >= 0`` (``inf`` if none is needed)
+    such that no contact occurs in ``[0, s)`` (for ``gap > 0``):
+
+    * radial bound ``|d| + ρ s - A s²/2`` (``ρ = d̂·d'``): its positive root ``s_r`` (it is concave
+      and ``gap > 0`` at 0), in the stable form ``q/A``, ``-2 gap/q`` with
+      ``q = ρ + sign(ρ) √(ρ² + 2 A gap)``. Quadratic convergence for transversal contacts.
+    * vector bound ``|d + d' s| - A s²/2``: no contact while
+      ``Q(s) = |d + d' s|² - (r + A s²/2)² > 0``, and on ``[0, S]``, ``Q`` is above the quadratic
+      ``c0 + c1 s + c2 s²`` with ``c0 = |d|² - r²``, ``c1 = 2 d·d'``,
+      ``c2 = |d'|² - r A - A² S²/4``. With ``S = 2 s_r`` its first positive root ``σ`` gives the
+      step ``max(s_r, min(S, σ))``. It accounts for the tangential motion, so grazing
+      approaches converge fast too. Its discriminant is computed without cancellation through
+      Lagrange's identity ``(d·d')² - |d|²|d'|² = -(d × d')²``:
+      ``c1²/4 - c0 c2 = r²|d'|² - (d × d')² + c0 (r A + A² S²/4)``; where it comes out negative
+      (no root, or rounding at a graze) only ``s_r`` is used.
     """
-    v_min = 0.5 * (np.sqrt(avx * avx + avy * avy) + np.sqrt(bvx * bvx + bvy * bvy) - a_norm * h)
-    d_max = np.sqrt(np.maximum(ax * ax + ay * ay, bx * bx + by * by)) + 0.125 * a_norm * h * h
-    return (v_min > 0.0) & (v_min * v_min > a_norm * d_max)
+    dist2 = dx * dx + dy * dy
+    dist = np.sqrt(dist2)
+    gap = dist - r
+    dot = dx * dvx + dy * dvy
+    rate = dot / dist  # d|d|/dt
+    q = rate + np.copysign(np.sqrt(rate * rate + 2.0 * a_norm * gap), rate)
+    # For A = 0 and rate = +0 (no approach at all) fmax gives -inf, made +inf by the abs.
+    s_r = np.abs(np.fmax(q / a_norm, -2.0 * gap / q))
+    big = s_r + s_r
+    c0 = gap * (dist + r)
+    speed2 = dvx * dvx + dvy * dvy
+    cross = dx * dvy - dy * dvx
+    slack = a_norm * (r + 0.25 * a_norm * big * big)
+    c2 = speed2 - slack
+    disc4 = r * r * speed2 - cross * cross + c0 * slack  # (c1² - 4 c0 c2) / 4
+    qq = -(dot + np.copysign(np.sqrt(disc4), dot))  # roots qq/c2 and c0/qq; NaN: no real root
+    sigma = np.where(dot < 0.0, c0 / qq, np.where(c2 < 0.0, qq / c2, np.inf))
+    return gap, np.fmax(s_r, np.minimum(big, sigma))  # NaN sigma: s_r
 
 
-class _Search:
-    """Per-row state of the capture search of `step` over ``n`` candidate rows (all ``(n,)``)."""
+def _position_scale(px, py, ex, ey, wx, wy, dt, vmax, r):
+    """Magnitude of the coordinates over the step (for tolerances relative to their rounding)."""
+    return (
+        1.0
+        + np.abs(px)
+        + np.abs(py)
+        + np.abs(ex)
+        + np.abs(ey)
+        + r
+        + (vmax + np.sqrt(wx * wx + wy * wy)) * dt
+    )
+
+
+class _Rows:
+    """Start data of the candidate rows of the capture search (all ``(n,)`` arrays)."""
 
     def __init__(self, px, py, vx, vy, ux, uy, ex, ey, wx, wy, dt, vmax, r):
-        self.p = (px, py, vx, vy, ux, uy, ex, ey, wx, wy)
+        self.start = (px, py, vx, vy, ux, uy, ex, ey, wx, wy)
         self.dt = dt
         self.vmax = vmax
         self.r = r
-        n = px.size
         self.a_norm = np.sqrt(ux * ux + uy * uy)
-        scale = 1.0 + np.abs(px) + np.abs(py) + np.abs(ex) + np.abs(ey) + r
-        scale += (vmax + np.sqrt(wx * wx + wy * wy)) * dt
-        # Zero thrust: chords are exact (h_fine = inf).
-        self.h_fine = np.sqrt(8.0 * _POS_TOL * scale / self.a_norm)
-        self.tol = _TIME_TOL * (1.0 + dt)
-        # Grid mode: lower end t_safe of the window, relative position and velocity there, width.
-        self.lo = [np.zeros(n), ex - px, ey - py, wx - vx, wy - vy]
-        self.window = dt.copy()
-        # Newton mode: next point, and the certified sub-interval's upper end (time, d, d', width).
-        self.t_newton = np.zeros(n)
-        self.hi = [np.zeros(n) for _ in range(5)]
-        self.width = np.zeros(n)
-        self.hit = np.zeros(n, dtype=bool)
-        self.t_hit = np.full(n, np.nan)
 
-    def evaluate(self, rows, t):
-        """Relative position and velocity ``d, d'`` of ``rows`` at times ``t`` (flat arrays)."""
-        px, py, vx, vy, ux, uy, ex, ey, wx, wy = (c[rows] for c in self.p)
+    def separation(self, rows, t):
+        """Relative position and velocity ``(dx, dy, dvx, dvy)`` of ``rows`` at times ``t``."""
+        px, py, vx, vy, ux, uy, ex, ey, wx, wy = (c[rows] for c in self.start)
         qx, qy, qvx, qvy = _motion(px, py, vx, vy, ux, uy, t, self.vmax)
         return ex + wx * t - qx, ey + wy * t - qy, wx - qvx, wy - qvy
 
-    def regrid(self, rows, t, d, window):
-        """Rows cleared up to ``t`` (d, d' there) go (back) to grid mode; returns those not done."""
-        self.lo[0][rows] = t
-        for j in range(4):
-            self.lo[j + 1][rows] = d[j]
-        self.window[rows] = np.minimum(window, self.dt[rows] - t)
-        return rows[t < self.dt[rows]]
 
-    def enter_newton(self, rows, a, da, b, db):
-        """Start Newton on the certified ``[a, b]`` from ``a``; returns ``(newton, grid)`` rows."""
-        self.hi[0][rows] = b
-        for j in range(4):
-            self.hi[j + 1][rows] = db[j]
-        self.width[rows] = b - a
-        return self.newton(rows, a, da)
-
-    def newton(self, rows, t, d):
-        """One Newton step on ``f = |d|² - r²`` from ``t`` for ``rows``; ``(newton, grid)`` rows."""
-        dx, dy, dvx, dvy = d
-        f = dx * dx + dy * dy - self.r * self.r
-        fp = 2.0 * (dx * dvx + dy * dvy)
-        t_next = t - f / fp
-        b = self.hi[0][rows]
-        contact = f <= 0.0  # only by rounding next to a root: every iterate is outside
-        passed = ~contact & ((fp >= 0.0) | ~(t_next <= b))
-        converged = ~contact & ~passed & (t_next - t <= self.tol[rows])
-        done = contact | converged
-        self.hit[rows[done]] = True
-        self.t_hit[rows[done]] = np.where(contact, t, t_next)[done]
-        going = ~done & ~passed
-        self.t_newton[rows[going]] = t_next[going]
-        cleared = rows[passed]
-        grid = self.regrid(
-            cleared,
-            self.hi[0][cleared],
-            [self.hi[j][cleared] for j in range(1, 5)],
-            self.width[cleared] * _SPLIT,
-        )
-        return rows[going], grid
-
-    def grid(self, rows, tg, d):
-        """One grid iteration for ``rows`` (times ``tg`` ``(n, m)``); ``(newton, grid)`` rows."""
-        m = _SPLIT
-        dx, dy, dvx, dvy = (c.reshape(-1, m) for c in d)
-        t0 = self.lo[0][rows]
-        t_end = tg[:, -1]
-        h = (t_end - t0) / m
-        left = [np.concatenate((self.lo[j + 1][rows, None], c[:, :-1]), axis=1) for j, c in
-                enumerate((dx, dy, dvx, dvy))]  # fmt: skip
-        dist2 = _segment_dist2(left[0], left[1], dx, dy)
-        bound = self.r + 0.125 * self.a_norm[rows] * h * h
-        maybe = dist2 <= (bound * bound)[:, None]
-        any_maybe = maybe.any(axis=1)
-        # Nothing can touch in the window: clear it and grow the window.
-        none = ~any_maybe
-        grid_rows = [
-            self.regrid(
-                rows[none], t_end[none], [c[none, -1] for c in (dx, dy, dvx, dvy)],
-                (t_end - t0)[none] * m,
-            )
-        ]  # fmt: skip
-        sel = np.flatnonzero(any_maybe)
-        k = maybe[sel].argmax(axis=1)
-        rows = rows[sel]
-        t0, h = t0[sel], h[sel]
-        a = np.where(k > 0, tg[sel, k - 1], t0)
-        b = tg[sel, k]
-        da = [c[sel, k] for c in left]
-        db = [c[sel, k] for c in (dx, dy, dvx, dvy)]
-        a_norm = self.a_norm[rows]
-        convex = _convex(*da, *db, a_norm, b - a)
-        fine = ~convex & (h <= self.h_fine[rows])
-        zoom = ~convex & ~fine
-        # Convex sub-interval: Newton from its left end.
-        j = np.flatnonzero(convex)
-        newton_rows, more = self.enter_newton(
-            rows[j], a[j], [c[j] for c in da], b[j], [c[j] for c in db]
-        )
-        grid_rows.append(more)
-        # Zoom into the first sub-interval that may touch.
-        j = np.flatnonzero(zoom)
-        grid_rows.append(self.regrid(rows[j], a[j], [c[j] for c in da], b[j] - a[j]))
-        # Finest level: the chord's entry into the disk, or the sub-interval is cleared.
-        j = np.flatnonzero(fine)
-        if j.size:
-            ax, ay = da[0][j], da[1][j]
-            cx, cy = db[0][j] - ax, db[1][j] - ay
-            cc = cx * cx + cy * cy
-            dot = ax * cx + ay * cy
-            excess = ax * ax + ay * ay - self.r * self.r  # > 0: a is outside the disk
-            disc = dot * dot - cc * excess  # >= 0 iff the chord's line meets the disk
-            # First root of |a + s c|² = r², rationalised: s = excess / (√disc - a·c), in [0, 1].
-            s = excess / (np.sqrt(np.maximum(disc, 0.0)) - dot)
-            enters = (disc >= 0.0) & (dot < 0.0) & (s <= 1.0)
-            t_c = a[j] + s * (b[j] - a[j])
-            self.hit[rows[j[enters]]] = True
-            self.t_hit[rows[j[enters]]] = t_c[enters]
-            j = j[~enters]
-            grid_rows.append(self.regrid(rows[j], b[j], [c[j] for c in db], (b[j] - a[j]) * m))
-        return newton_rows, np.concatenate(grid_rows)
-
-
-def _first_contact(px, py, vx, vy, ux, uy, ex, ey, wx, wy, dt, d1x, d1y, dv1x, dv1y, vmax, r):
+def _first_contact(px, py, vx, vy, ux, uy, ex, ey, wx, wy, dt, vmax, r):
     """First ``t`` in ``(0, dt]`` with ``|d(t)| <= r`` for rows with ``|d(0)| > r`` (see `step`).
 
-    All arguments are ``(n,)`` component arrays of the candidate rows (``vmax``, ``r`` scalars);
-    ``d1``, ``dv1`` are the relative position and velocity at ``dt``. Returns
-    ``(hit (n,) bool, t (n,) float64)``, ``t`` NaN where not ``hit``.
+    All arguments are ``(n,)`` component arrays of the candidate rows (``vmax``, ``r`` scalars).
+    Returns ``(hit (n,) bool, t (n,) float64)``, ``t`` NaN where not ``hit``.
     """
-    srch = _Search(px, py, vx, vy, ux, uy, ex, ey, wx, wy, dt, vmax, r)
-    m = _SPLIT
+    data = _Rows(px, py, vx, vy, ux, uy, ex, ey, wx, wy, dt, vmax, r)
     n = px.size
-    all_rows = np.arange(n)
-    # Whole step certified convex: Newton from t = 0 directly.
-    convex = _convex(*[c for c in srch.lo[1:]], d1x, d1y, dv1x, dv1y, srch.a_norm, dt)
-    j = all_rows[convex]
-    newton_rows, grid_more = srch.enter_newton(
-        j, np.zeros(j.size), [c[j] for c in srch.lo[1:]], dt[j], [d1x[j], d1y[j], dv1x[j], dv1y[j]]
-    )
-    grid_rows = np.concatenate((all_rows[~convex], grid_more))
+    hit = np.zeros(n, dtype=bool)
+    t_hit = np.full(n, np.nan)
+    tol = _TIME_TOL * (1.0 + dt)
+    pos_tol = _POS_TOL * _position_scale(px, py, ex, ey, wx, wy, dt, vmax, r)
+    rows = np.arange(n)
+    t = np.zeros(n)
+    d = (ex - px, ey - py, wx - vx, wy - vy)
+    # Stage 1: conservative advancement. Since |d''| <= A, for all s >= 0
+    #   |d(t + s)| >= |d + d' s| - A s²/2 >= d̂·(d + d' s) - A s²/2 = |d| + (d̂·d') s - A s²/2.
+    # Each iteration advances to a point before the first s where one of these lower bounds can
+    # reach r, so it never steps over a contact. See `_safe_step`.
+    for _ in range(_ADVANCE_ITERATIONS):
+        gap, s = _safe_step(*d, data.a_norm[rows], r)
+        t_next = t + s
+        contact = gap <= pos_tol[rows]
+        passed = ~contact & ~(t_next <= data.dt[rows])
+        converged = ~contact & ~passed & (s <= tol[rows])
+        done = contact | converged
+        hit[rows[done]] = True
+        t_hit[rows[done]] = np.where(contact, t, t_next)[done]
+        going = ~(done | passed)
+        rows = rows[going]
+        if rows.size == 0:
+            return hit, t_hit
+        t = t_next[going]
+        d = data.separation(rows, t)
+    # Stage 2 (rare): chord-bound grid search from the last safe time.
+    grid_hit, grid_t = _grid_search(data, rows, t, d[0], d[1], pos_tol[rows])
+    hit[rows] = grid_hit
+    t_hit[rows] = grid_t
+    return hit, t_hit
+
+
+def _grid_search(data, rows, t_safe, dsx, dsy, pos_tol):
+    """Chord-bound branch-and-bound for the first contact after ``t_safe`` of ``rows``.
+
+    ``ds`` is the relative position at ``t_safe``, ``pos_tol`` the distance tolerance of each row
+    (a chord passing within ``r + pos_tol`` touches). Returns ``(hit, t)`` for ``rows``.
+    """
+    n = rows.size
+    m = _SPLIT
+    dt = data.dt[rows]
+    a_norm = data.a_norm[rows]
+    r = data.r
+    reach = r + pos_tol
+    # Finest level: chord error A h²/8 below pos_tol (inf for zero thrust: chords are exact).
+    h_fine = np.sqrt(8.0 * pos_tol / a_norm)
+    t_safe = t_safe.copy()
+    dsx, dsy = dsx.copy(), dsy.copy()
+    window = dt - t_safe
+    hit = np.zeros(n, dtype=bool)
+    t_hit = np.full(n, np.nan)
     fractions = np.arange(1, m + 1, dtype=np.float64) / m
-    for _ in range(_MAX_SEARCH_ITERATIONS):
-        ng, nn = grid_rows.size, newton_rows.size
-        if ng + nn == 0:
-            break
-        t0 = srch.lo[0][grid_rows]
-        t_end = np.minimum(t0 + srch.window[grid_rows], srch.dt[grid_rows])
-        tg = t0[:, None] + (t_end - t0)[:, None] * fractions
+    active = np.arange(n)
+    for _ in range(_MAX_GRID_ITERATIONS):
+        if active.size == 0:
+            return hit, t_hit
+        ia = active
+        t0 = t_safe[ia]
+        t_end = np.minimum(t0 + window[ia], dt[ia])
+        tg = t0[:, None] + (t_end - t0)[:, None] * fractions  # (na, m)
         tg[:, -1] = t_end
-        eval_rows = np.concatenate((np.repeat(grid_rows, m), newton_rows))
-        eval_t = np.concatenate((tg.ravel(), srch.t_newton[newton_rows]))
-        d = srch.evaluate(eval_rows, eval_t)
-        new_newton, new_grid = srch.newton(newton_rows, eval_t[ng * m :], [c[ng * m :] for c in d])
-        g_newton, g_grid = srch.grid(grid_rows, tg, [c[: ng * m] for c in d])
-        newton_rows = np.concatenate((new_newton, g_newton))
-        grid_rows = np.concatenate((new_grid, g_grid))
-    else:
-        if grid_rows.size + newton_rows.size:
-            warnings.warn(
-                f"capture search did not converge for {grid_rows.size + newton_rows.size} rows "
-                f"in {_MAX_SEARCH_ITERATIONS} iterations (grazing contacts); counting the ones in "
-                "Newton mode as captured at their last iterate. Please report the states.",
-                RuntimeWarning,
-                stacklevel=4,
-            )
-            srch.hit[newton_rows] = True
-            srch.t_hit[newton_rows] = srch.t_newton[newton_rows]
-    return srch.hit, srch.t_hit
+        h = (t_end - t0) / m
+        rx, ry, _, _ = data.separation(np.repeat(rows[ia], m), tg.ravel())
+        rx, ry = rx.reshape(-1, m), ry.reshape(-1, m)
+        lx = np.concatenate((dsx[ia, None], rx[:, :-1]), axis=1)
+        ly = np.concatenate((dsy[ia, None], ry[:, :-1]), axis=1)
+        dist2 = _segment_dist2(lx, ly, rx, ry)
+        bound = reach[ia] + 0.125 * a_norm[ia] * h * h
+        maybe = dist2 <= (bound * bound)[:, None]
+        any_maybe = maybe.any(axis=1)
+        k = maybe.argmax(axis=1)  # first sub-interval that may touch
+        sel = np.arange(ia.size)
+        a_t = np.where(k > 0, tg[sel, k - 1], t0)
+        b_t = tg[sel, k]
+        ax, ay, bx, by = lx[sel, k], ly[sel, k], rx[sel, k], ry[sel, k]
+        fine = any_maybe & (h <= h_fine[ia])
+        # Finest level (the chord is the path up to pos_tol): the chord's first root of
+        # |a + s c|² = r², rationalised to s = excess / (√disc - a·c), when it enters the disk;
+        # else its closest point when that is within r + pos_tol (a touch within rounding).
+        cx, cy = bx - ax, by - ay
+        cc = cx * cx + cy * cy
+        dot = ax * cx + ay * cy
+        excess = ax * ax + ay * ay - r * r  # > 0: a is outside the disk
+        cross = ax * cy - ay * cx
+        disc = r * r * cc - cross * cross  # = (a·c)² - |c|² excess (Lagrange), no cancellation
+        s = excess / (np.sqrt(np.maximum(disc, 0.0)) - dot)
+        proper = (disc >= 0.0) & (dot < 0.0) & (s <= 1.0)
+        s = np.where(proper, s, np.clip(-dot / np.maximum(cc, 1e-300), 0.0, 1.0))
+        enter = fine & (proper | (dist2[sel, k] <= reach[ia] * reach[ia]))
+        hit[ia[enter]] = True
+        t_hit[ia[enter]] = (a_t + s * (b_t - a_t))[enter]
+        clear_all = ~any_maybe  # nothing can touch in the window: skip it, grow the window
+        clear_sub = fine & ~enter  # the chord misses the disk: skip the sub-interval
+        zoom = any_maybe & ~fine
+        new_t = np.where(clear_all, t_end, np.where(clear_sub, b_t, a_t))
+        t_safe[ia] = new_t
+        dsx[ia] = np.where(clear_all, rx[:, -1], np.where(clear_sub, bx, ax))
+        dsy[ia] = np.where(clear_all, ry[:, -1], np.where(clear_sub, by, ay))
+        grown = np.where(clear_all, t_end - t0, b_t - a_t) * m
+        window[ia] = np.where(zoom, b_t - a_t, np.minimum(grown, dt[ia] - new_t))
+        done = enter | (~zoom & ~(new_t < dt[ia]))
+        active = ia[~done]
+    if active.size:
+        warnings.warn(
+            f"capture search did not resolve {active.size} rows in {_MAX_GRID_ITERATIONS} "
+            "iterations (grazing contacts?); they are reported as not captured. Please report "
+            "the states.",
+            RuntimeWarning,
+            stacklevel=5,
+        )
+    return hit, t_hit
