@@ -13,6 +13,15 @@ Conventions:
 * An observation is ``(xE - xP, yE - yP, vPx, vPy)`` in physical units: the relative position of the
   evader and the pursuer's velocity. It is translation-invariant and holds everything the Nash
   strategies depend on; :func:`state_from_observation` maps it back to a canonical state.
+
+One implementation, two containers. The batched envs call these functions on arrays with a
+leading batch axis. A single game (the PettingZoo and Gymnasium envs) would pay NumPy's per-call
+overhead (about a microsecond per operation on tiny arrays) dozens of times per step, so the
+scalar envs hold their state as a :data:`State` tuple of Python floats and call the same
+functions on it: :func:`observe`, :func:`observe_clipped`, :func:`pursuer_reward`,
+:func:`shaping_reward` and :func:`is_truncated` work elementwise on both, and
+:func:`transition_one` is :func:`transition` of one game. Every such pair gives the same bits for
+the same game, which ``tests/test_vector_env.py`` checks.
 """
 
 from __future__ import annotations
@@ -25,26 +34,37 @@ import numpy.typing as npt
 
 from pe_env.dynamics import project_to_unit_disk
 from pe_env.dynamics import step as dynamics_step
+from pe_env.dynamics import step_one as dynamics_step_one
 from pe_env.params import GameParams
 
 __all__ = [
     "AGENTS",
     "DEFAULT_INITIAL_DISTANCE",
+    "INITIAL_STATE_DRAWS",
     "OBSERVATION_SIZE",
     "Transition",
+    "action_components",
     "default_max_distance",
     "horizon_steps",
+    "initial_states",
+    "is_truncated",
     "observation_bounds",
     "observe",
+    "observe_clipped",
     "pursuer_reward",
     "sample_initial_states",
+    "shaping_reward",
     "state_from_observation",
     "transition",
+    "transition_one",
     "validate_action",
+    "validate_actions",
     "validate_state",
+    "validate_states",
 ]
 
 FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
 
 AGENTS: tuple[str, str] = ("pursuer", "evader")
 """The two agents, in the order of the AEC turn."""
@@ -54,6 +74,13 @@ OBSERVATION_SIZE = 4
 
 DEFAULT_INITIAL_DISTANCE: tuple[float, float] = (1.0, 10.0)
 """Range of the initial distance between the agents in the default initial-state distribution."""
+
+INITIAL_STATE_DRAWS = 4
+"""Uniform numbers drawn per initial state by :func:`sample_initial_states`."""
+
+State = tuple[float, float, float, float, float, float]
+"""One game's raw state as six Python floats: the scalar envs' fast path (see the module
+docstring)."""
 
 # A given pursuer speed may exceed the cap by this relative amount (rounding in a caller's maths).
 _SPEED_TOLERANCE = 1e-9
@@ -88,11 +115,54 @@ def observation_bounds(
     return -high, high
 
 
-def observe(states: npt.ArrayLike) -> FloatArray:
-    """Observation ``(xE - xP, yE - yP, vPx, vPy)``, float64, of shape ``(..., 4)``, of raw states
-    of shape ``(..., 6)``."""
+def _relative(px, py, vx, vy, ex, ey):
+    """The observation's components from the state's: the one formula for every container."""
+    return ex - px, ey - py, vx, vy
+
+
+def observe(states: npt.ArrayLike | State) -> FloatArray | tuple[float, float, float, float]:
+    """Observation ``(xE - xP, yE - yP, vPx, vPy)`` of raw states.
+
+    Args:
+        states: raw states, an array of shape ``(..., 6)``; or one game as a :data:`State` tuple of
+            six Python floats (the scalar envs' path).
+
+    Returns:
+        float64 of shape ``(..., 4)`` for an array; a tuple of four floats for a tuple.
+    """
+    if isinstance(states, tuple):
+        return _relative(*states)
     states = np.asarray(states, dtype=np.float64)
-    return np.concatenate([states[..., 4:6] - states[..., 0:2], states[..., 2:4]], axis=-1)
+    return np.stack(_relative(*np.moveaxis(states, -1, 0)), axis=-1)
+
+
+def observe_clipped(
+    states: npt.ArrayLike | State,
+    low: npt.NDArray[np.float32],
+    high: npt.NDArray[np.float32],
+) -> npt.NDArray[np.float32]:
+    """The observation as every env returns it: :func:`observe`, cast to float32 and clipped to
+    the space's bounds ``[low, high]`` (:func:`observation_bounds`).
+
+    The clip only absorbs rounding: the bounds hold for every reachable state. ``states`` is an
+    ``(..., 6)`` array (result ``(..., 4)``) or a :data:`State` tuple (result ``(4,)``); both clip
+    in float64 and then round to float32, so they give the same bits for the same game (and the
+    same as rounding first and clipping after: the bounds are float32 numbers and rounding is
+    monotone).
+    """
+    if isinstance(states, tuple):
+        clipped = [
+            min(max(value, lo), hi)
+            for value, lo, hi in zip(_relative(*states), low.tolist(), high.tolist(), strict=True)
+        ]
+        return np.array(clipped, dtype=np.float32)
+    states = np.asarray(states, dtype=np.float64)
+    obs = np.empty((*states.shape[:-1], OBSERVATION_SIZE), dtype=np.float32)
+    # Column by column (contiguous for the column-major states of pe_env.dynamics), clipped in
+    # float64 like the tuple path: a clip with (4,) bounds on an (N, 4) array is 10x slower.
+    for j, component in enumerate(_relative(*np.moveaxis(states, -1, 0))):
+        obs[..., j] = np.clip(component, float(low[j]), float(high[j]))
+    return obs
 
 
 def state_from_observation(observations: npt.ArrayLike) -> FloatArray:
@@ -111,30 +181,42 @@ def state_from_observation(observations: npt.ArrayLike) -> FloatArray:
     return states
 
 
+def initial_states(
+    uniforms: npt.ArrayLike,
+    params: GameParams,
+    initial_distance: tuple[float, float] = DEFAULT_INITIAL_DISTANCE,
+) -> FloatArray:
+    """Raw states, (n, 6) float64, of the default initial-state distribution from ``uniforms``,
+    (n, :data:`INITIAL_STATE_DRAWS`) numbers uniform in ``[0, 1)`` (one row per state).
+
+    The pursuer is at the origin with speed uniform in ``[0, pursuer_max_speed]`` along a uniform
+    direction; the evader is at a distance uniform in ``initial_distance`` along an independent
+    uniform bearing. Row ``i`` of the result depends on row ``i`` of ``uniforms`` only.
+    """
+    u = np.asarray(uniforms, dtype=np.float64).reshape(-1, INITIAL_STATE_DRAWS)
+    speed = params.pursuer_max_speed * u[:, 0]
+    heading = 2.0 * np.pi * u[:, 1]
+    low, high = initial_distance
+    distance = low + (high - low) * u[:, 2]
+    bearing = 2.0 * np.pi * u[:, 3]
+    states = np.zeros((len(u), 6))
+    states[:, 2] = speed * np.cos(heading)
+    states[:, 3] = speed * np.sin(heading)
+    states[:, 4] = distance * np.cos(bearing)
+    states[:, 5] = distance * np.sin(bearing)
+    return states
+
+
 def sample_initial_states(
     rng: np.random.Generator,
     params: GameParams,
     n: int,
     initial_distance: tuple[float, float] = DEFAULT_INITIAL_DISTANCE,
 ) -> FloatArray:
-    """``n`` raw states, (n, 6) float64, from the default initial-state distribution.
-
-    The pursuer is at the origin with speed uniform in ``[0, pursuer_max_speed]`` along a uniform
-    direction; the evader is at a distance uniform in ``initial_distance`` along an independent
-    uniform bearing. All randomness is one draw ``rng.random((n, 4))``.
-    """
-    u = rng.random((n, 4))
-    speed = params.pursuer_max_speed * u[:, 0]
-    heading = 2.0 * np.pi * u[:, 1]
-    low, high = initial_distance
-    distance = low + (high - low) * u[:, 2]
-    bearing = 2.0 * np.pi * u[:, 3]
-    states = np.zeros((n, 6))
-    states[:, 2] = speed * np.cos(heading)
-    states[:, 3] = speed * np.sin(heading)
-    states[:, 4] = distance * np.cos(bearing)
-    states[:, 5] = distance * np.sin(bearing)
-    return states
+    """``n`` raw states, (n, 6) float64, from the default initial-state distribution
+    (:func:`initial_states`). All randomness is one draw ``rng.random((n, 4))``, so ``n`` games
+    drawn one at a time from ``n`` generators equal one batch from those generators' draws."""
+    return initial_states(rng.random((n, INITIAL_STATE_DRAWS)), params, initial_distance)
 
 
 def validate_action(action: npt.ArrayLike, agent: str) -> FloatArray:
@@ -151,6 +233,78 @@ def validate_action(action: npt.ArrayLike, agent: str) -> FloatArray:
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{agent} action must be finite (no NaN or inf), got {array.tolist()}")
     return array
+
+
+def action_components(action: npt.ArrayLike, agent: str) -> tuple[float, float]:
+    """:func:`validate_action` for the scalar envs' fast path: the same checks and errors, the
+    action as two Python floats (exactly the float64 values ``validate_action`` gives)."""
+    if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
+        x, y = action.tolist()
+        if math.isfinite(x) and math.isfinite(y):
+            return x, y
+    elif type(action) is tuple and len(action) == 2:  # what this function returns
+        x, y = action
+        if type(x) is float and type(y) is float and math.isfinite(x) and math.isfinite(y):
+            return action
+    x, y = validate_action(action, agent).tolist()
+    return x, y
+
+
+def validate_actions(actions: npt.ArrayLike, n: int, agent: str) -> FloatArray:
+    """A batch of actions as a float64 (n, 2) array; ``ValueError`` naming ``agent`` and the first
+    bad row if it is not ``n`` finite 2-vectors."""
+    try:
+        array = np.asarray(actions, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(
+            f"{agent} actions must be an ({n}, 2) array of finite numbers, got {actions!r}"
+        ) from error
+    if array.shape != (n, 2):
+        raise ValueError(f"{agent} actions must have shape ({n}, 2), got shape {array.shape}")
+    if not np.isfinite(array).all():
+        row = int(np.argmin(np.isfinite(array).all(axis=1)))
+        raise ValueError(
+            f"{agent} action of env {row} must be finite (no NaN or inf), got {array[row].tolist()}"
+        )
+    return array
+
+
+def _first_invalid(
+    states: FloatArray, params: GameParams, max_distance: float, horizon: float
+) -> tuple[int, str] | None:
+    """``(row, message)`` of the first row of (n, 6) ``states`` that is not a valid initial state
+    (see :func:`validate_state`), or None."""
+    finite = np.isfinite(states).all(axis=1)
+    speed = np.hypot(states[:, 2], states[:, 3])
+    distance = np.hypot(states[:, 4] - states[:, 0], states[:, 5] - states[:, 1])
+    reach = distance + (params.pursuer_max_speed + params.evader_max_speed) * horizon
+    problems = (
+        ~finite,
+        speed > params.pursuer_max_speed * (1.0 + _SPEED_TOLERANCE),
+        distance <= params.capture_radius,
+        reach > max_distance,
+    )
+    bad = np.logical_or.reduce(problems)
+    if not bad.any():
+        return None
+    i = int(np.argmax(bad))
+    if problems[0][i]:
+        return i, f"state must be finite (no NaN or inf), got {states[i].tolist()}"
+    if problems[1][i]:
+        return i, (
+            f"the pursuer's speed |(vPx, vPy)| = {speed[i]:.6g} exceeds pursuer_max_speed "
+            f"({params.pursuer_max_speed:.6g})"
+        )
+    if problems[2][i]:
+        return i, (
+            f"the agents start captured: their distance {distance[i]:.6g} is within the capture "
+            f"radius ({params.capture_radius:.6g})"
+        )
+    return i, (
+        f"the agents start {distance[i]:.6g} apart and may be {reach[i]:.6g} apart by the time "
+        f"limit, beyond the observation bound max_distance={max_distance:.6g}: build the env "
+        f"with max_distance >= {reach[i]:.6g}"
+    )
 
 
 def validate_state(
@@ -172,27 +326,33 @@ def validate_state(
         raise ValueError(
             f"state must have shape (6,) (xP, yP, vPx, vPy, xE, yE), got shape {array.shape}"
         )
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"state must be finite (no NaN or inf), got {array.tolist()}")
-    speed = math.hypot(array[2], array[3])
-    if speed > params.pursuer_max_speed * (1.0 + _SPEED_TOLERANCE):
+    invalid = _first_invalid(array[None], params, max_distance, horizon)
+    if invalid is not None:
+        raise ValueError(invalid[1])
+    return array
+
+
+def validate_states(
+    states: npt.ArrayLike, n: int, params: GameParams, max_distance: float, horizon: float
+) -> FloatArray:
+    """:func:`validate_state` for a batch: a float64 (n, 6) copy of ``states`` (one (6,) state is
+    repeated ``n`` times), or ``ValueError`` naming the first bad row."""
+    try:
+        array = np.array(states, dtype=np.float64)
+    except (TypeError, ValueError) as error:
         raise ValueError(
-            f"the pursuer's speed |(vPx, vPy)| = {speed:.6g} exceeds pursuer_max_speed "
-            f"({params.pursuer_max_speed:.6g})"
-        )
-    distance = math.hypot(array[4] - array[0], array[5] - array[1])
-    if distance <= params.capture_radius:
+            f"states must be ({n}, 6) or (6,) numbers (xP, yP, vPx, vPy, xE, yE), got {states!r}"
+        ) from error
+    if array.shape == (6,):
+        array = np.tile(array, (n, 1))
+    if array.shape != (n, 6):
         raise ValueError(
-            f"the agents start captured: their distance {distance:.6g} is within the capture "
-            f"radius ({params.capture_radius:.6g})"
+            f"states must have shape ({n}, 6) or (6,) (xP, yP, vPx, vPy, xE, yE), got shape "
+            f"{array.shape}"
         )
-    reach = distance + (params.pursuer_max_speed + params.evader_max_speed) * horizon
-    if reach > max_distance:
-        raise ValueError(
-            f"the agents start {distance:.6g} apart and may be {reach:.6g} apart by the time "
-            f"limit, beyond the observation bound max_distance={max_distance:.6g}: build the env "
-            f"with max_distance >= {reach:.6g}"
-        )
+    invalid = _first_invalid(array, params, max_distance, horizon)
+    if invalid is not None:
+        raise ValueError(f"states[{invalid[0]}]: {invalid[1]}")
     return array
 
 
@@ -234,9 +394,70 @@ def transition(
     return Transition(state=np.asarray(result.state), captured=captured, elapsed=elapsed)
 
 
+def _unit_disk(x: float, y: float) -> tuple[float, float]:
+    """:func:`pe_env.dynamics.project_to_unit_disk` of one vector of Python floats (the same
+    arithmetic, so the same bits)."""
+    norm2 = x * x + y * y
+    if norm2 > 1.0:
+        norm = math.sqrt(norm2)
+        return x / norm, y / norm
+    return x, y
+
+
+def transition_one(
+    state: State,
+    pursuer_action: tuple[float, float],
+    evader_action: tuple[float, float],
+    dt: float,
+    params: GameParams,
+) -> tuple[State, bool, float]:
+    """:func:`transition` of one game in Python floats, the scalar envs' fast path.
+
+    Args:
+        state: the raw state as a :data:`State` tuple.
+        pursuer_action, evader_action: ``(x, y)`` finite floats in the env's unit-disk convention.
+        dt: the step length.
+        params: the game.
+
+    Returns:
+        ``(next_state, captured, elapsed)``: exactly (bit for bit) row 0 of :func:`transition` of
+        the 1-row batch.
+    """
+    ax, ay = _unit_disk(*pursuer_action)
+    wx, wy = _unit_disk(*evader_action)
+    accel, speed = params.pursuer_max_accel, params.evader_max_speed
+    next_state, captured, capture_time = dynamics_step_one(
+        state, (accel * ax, accel * ay), (speed * wx, speed * wy), dt, params
+    )
+    return next_state, captured, capture_time if captured else dt
+
+
 def pursuer_reward(
-    elapsed: npt.ArrayLike, captured: npt.ArrayLike, capture_bonus: float = 0.0
-) -> FloatArray:
+    elapsed: float | FloatArray, captured: bool | BoolArray, capture_bonus: float = 0.0
+) -> float | FloatArray:
     """The pursuer's unshaped reward for a step: ``-elapsed``, plus ``capture_bonus`` on the
-    capture step. The evader's reward is its negation (the game is zero-sum)."""
-    return -np.asarray(elapsed, dtype=np.float64) + capture_bonus * np.asarray(captured, dtype=bool)
+    capture step. The evader's reward is its negation (the game is zero-sum).
+
+    Elementwise: ``elapsed`` (float) and ``captured`` (bool) are Python scalars (one game) or
+    NumPy arrays of equal shapes (a batch), and the result is of the same kind.
+    """
+    return -elapsed + capture_bonus * captured
+
+
+def shaping_reward(
+    potential: float | FloatArray, next_potential: float | FloatArray, shaping_gamma: float
+) -> float | FloatArray:
+    """Potential-based shaping ``γ Φ(s') - Φ(s)`` (Ng et al.) added to the pursuer's reward; the
+    caller passes ``Φ(s') = 0`` at capture. Elementwise, on scalars or arrays."""
+    return shaping_gamma * next_potential - potential
+
+
+def is_truncated(
+    steps: int | npt.NDArray[np.int64], captured: bool | BoolArray, max_steps: int
+) -> bool | BoolArray:
+    """Whether an episode ends by the time limit: ``max_steps`` steps played without capture.
+
+    Elementwise, on Python scalars (``int``, ``bool``) or NumPy arrays.
+    """
+    # For booleans ``a > b`` is ``a and not b``, on Python bools and bool arrays alike.
+    return (steps >= max_steps) > captured

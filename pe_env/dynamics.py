@@ -63,6 +63,7 @@ __all__ = [
     "propagate",
     "pursuer_motion",
     "step",
+    "step_one",
     "time_to_max_speed",
 ]
 
@@ -100,6 +101,60 @@ _MAX_GRID_ITERATIONS = 200
 _POS_TOL = 2.0**-50
 
 
+class _ArrayMath:
+    """The elementary functions of the motion's kernels on arrays (NumPy's ufuncs)."""
+
+    sqrt = staticmethod(np.sqrt)
+    copysign = staticmethod(np.copysign)
+    minimum = staticmethod(np.minimum)
+    fmax = staticmethod(np.fmax)
+    divide = staticmethod(np.divide)
+    expm1 = staticmethod(np.expm1)
+    arctan = staticmethod(np.arctan)
+    log1p = staticmethod(np.log1p)
+
+
+class _FloatMath:
+    """The same functions on Python floats, giving the same bits as `_ArrayMath` elementwise.
+
+    ``math.sqrt`` and ``math.copysign`` are exact like NumPy's; NumPy's own ``expm1``, ``arctan``
+    and ``log1p`` (whose SIMD versions differ from the C library's ``math`` in the last bit) are
+    called on the float, about 0.1 µs each. ``divide`` and ``fmax`` follow IEEE like the ufuncs
+    (``0/0`` is NaN, ``fmax`` ignores a NaN), where Python would raise or propagate.
+    """
+
+    sqrt = staticmethod(math.sqrt)
+    copysign = staticmethod(math.copysign)
+    minimum = staticmethod(min)
+
+    @staticmethod
+    def fmax(x: float, y: float) -> float:
+        return x if (y != y or x >= y) else y
+
+    @staticmethod
+    def divide(x: float, y: float) -> float:
+        if y:
+            return x / y
+        if x == 0.0 or x != x:
+            return math.nan
+        return math.copysign(math.inf, x) * math.copysign(1.0, y)
+
+    @staticmethod
+    def expm1(x: float) -> float:
+        return float(_np_expm1(x))
+
+    @staticmethod
+    def arctan(x: float) -> float:
+        return float(_np_arctan(x))
+
+    @staticmethod
+    def log1p(x: float) -> float:
+        return float(_np_log1p(x))
+
+
+_np_expm1, _np_arctan, _np_log1p = np.expm1, np.arctan, np.log1p
+
+
 def project_to_unit_disk(a: ArrayLike) -> FloatArray:
     """Project 2-D vectors onto the closed unit disk.
 
@@ -112,9 +167,9 @@ def project_to_unit_disk(a: ArrayLike) -> FloatArray:
     """
     a = np.array(a, dtype=np.float64)
     norm2 = a[..., 0] * a[..., 0] + a[..., 1] * a[..., 1]
-    over = norm2 > 1.0
-    if np.any(over):
-        a[over] /= np.sqrt(norm2[over])[:, None]
+    # a / max(|a|, 1): a division by exactly 1 leaves the short vectors unchanged, bit for bit,
+    # and one pass over all rows is 4x faster than gathering and scattering the long ones.
+    a /= np.sqrt(np.maximum(norm2, 1.0))[..., None]
     return a
 
 
@@ -140,19 +195,20 @@ def time_to_max_speed(velocity: ArrayLike, thrust: ArrayLike, max_speed: float) 
     return np.where(a > 0.0, t, np.inf)
 
 
-def _time_to_cap(vx, vy, ux, uy, a, vmax):
+def _time_to_cap(vx, vy, ux, uy, a, vmax, xp=_ArrayMath):
     """Positive root of ``a t² + 2 b t + c = 0``, ``a = |u|² > 0``, ``b = u·v``, ``c = |v|² - v̄²``.
 
     ``c`` is clamped to ``<= 0`` (a speed above the cap by rounding counts as on the cap), so the
     roots have opposite signs (product ``c/a <= 0``) and ``b² - ac >= 0``. With the
     cancellation-free ``q = -(b + sign(b) √(b² - ac))`` the roots are ``q/a`` and ``c/q``; the
     positive one is their ``fmax`` (which also skips the ``0/0`` of ``c/q`` when ``b = c = 0``: on
-    the cap with perpendicular thrust, root ``q/a = 0``).
+    the cap with perpendicular thrust, root ``q/a = 0``). On arrays, or on floats with
+    ``xp=_FloatMath`` (then ``a > 0`` is required).
     """
     b = ux * vx + uy * vy
-    c = np.minimum(vx * vx + vy * vy - vmax * vmax, 0.0)
-    q = -(b + np.copysign(np.sqrt(b * b - a * c), b))
-    return np.fmax(q / a, c / q)
+    c = xp.minimum(vx * vx + vy * vy - vmax * vmax, 0.0)
+    q = -(b + xp.copysign(xp.sqrt(b * b - a * c), b))
+    return xp.fmax(q / a, xp.divide(c, q))
 
 
 def _motion(px, py, vx, vy, ux, uy, t, vmax, out=None):
@@ -241,7 +297,41 @@ def _cross_cap(rows, px, py, vx, vy, ux, uy, t, vmax, out):
     )
 
 
-def _slide(px, py, vx, vy, ux, uy, a, dot, tau, vmax, out=None):
+def _motion_one(px, py, vx, vy, ux, uy, t, vmax):
+    """`_motion` of one row in Python floats: the same branches (`_motion`, `_cross_cap`) and
+    the same kernels (`_time_to_cap`, `_slide` on `_FloatMath`), hence the same bits."""
+    vmax2 = vmax * vmax
+    b = ux * vx + uy * vy
+    if vx * vx + vy * vy > vmax2 * (1.0 - _ON_CAP_REL) and b > _TINY_THRUST * vmax2:
+        return _slide(px, py, vx, vy, ux, uy, ux * ux + uy * uy, b, t, vmax, xp=_FloatMath)
+    # Free phase, eq. (vpt) and eq. (pt), in `_motion`'s order of operations.
+    half_t = 0.5 * t
+    fvx = ux * t + vx
+    fvy = uy * t + vy
+    fpx = (vx + fvx) * half_t + px
+    fpy = (vy + fvy) * half_t + py
+    if not fvx * fvx + fvy * fvy > vmax2 * (1.0 - _OVER_CAP_REL):
+        return fpx, fpy, fvx, fvy
+    a = ux * ux + uy * uy
+    # `_cross_cap`: zero thrust (where `_time_to_cap` divides by zero) or a cap not reached before
+    # t keeps the free phase with the speed put back on the cap.
+    if (
+        a < (_TINY_THRUST * vmax) ** 2
+        or not (t_sat := _time_to_cap(vx, vy, ux, uy, a, vmax, xp=_FloatMath)) < t
+    ):
+        scale = (vmax * (1.0 - _SPEED_MARGIN)) / math.sqrt(fvx * fvx + fvy * fvy)
+        return fpx, fpy, fvx * scale, fvy * scale
+    svx = vx + ux * t_sat
+    svy = vy + uy * t_sat
+    half = 0.5 * t_sat
+    spx = px + (vx + svx) * half
+    spy = py + (vy + svy) * half
+    return _slide(
+        spx, spy, svx, svy, ux, uy, a, svx * ux + svy * uy, t - t_sat, vmax, xp=_FloatMath
+    )
+
+
+def _slide(px, py, vx, vy, ux, uy, a, dot, tau, vmax, out=None, xp=_ArrayMath):
     """Slide on the cap from ``(p, v)``, ``|v| = v̄``, ``u·v >= 0``, ``a = |u|² > 0``, ``tau >= 0``.
 
     ``k = tan(ψ0/2) = (v × u) / (|v||u| + v·u)`` (half-angle formula, stable for ``v·u >= 0``;
@@ -249,12 +339,12 @@ def _slide(px, py, vx, vy, ux, uy, a, dot, tau, vmax, out=None):
     ``ψ0 - ψ = 2 atan(-k expm1(-cτ) / (1 + k² e^{-cτ}))`` (difference of arctangents);
     ``∫₀^τ cos ψ = τ + log1p(k² expm1(-2cτ) / (1 + k²)) / c``, ``c = A/v̄``, ``g = 1/c = v̄/A``.
     Returns ``(px, py, vx, vy)`` (into ``out`` if given); the speed is ``v̄ (1 - _SPEED_MARGIN)``
-    up to rounding.
+    up to rounding. On arrays, or on floats with ``xp=_FloatMath`` (and no ``out``).
     """
-    a_norm = np.sqrt(a)
+    a_norm = xp.sqrt(a)
     k = (vx * uy - vy * ux) / (vmax * a_norm + dot)
     g = vmax / a_norm
-    em1 = np.expm1(tau * (a_norm * (-1.0 / vmax)))  # e^{-cτ} - 1
+    em1 = xp.expm1(tau * (a_norm * (-1.0 / vmax)))  # e^{-cτ} - 1
     e1 = em1 + 1.0  # e^{-cτ}; its absolute accuracy is all that is needed
     em2 = em1 * (e1 + 1.0)  # expm1(-2cτ) = (e^{-cτ} - 1)(e^{-cτ} + 1), accurate for cτ -> 0
     k2 = k * k
@@ -264,9 +354,16 @@ def _slide(px, py, vx, vy, ux, uy, a, dot, tau, vmax, out=None):
     cos_g = (1.0 - kt2) * gv  # cos ψ v̄ / A
     sin_g = (kt + kt) * gv  # sin ψ v̄ / A
     # v̄ ∫sin ψ / A = g² (ψ0 - ψ) and v̄ ∫cos ψ / A = g (τ + g log1p(...)).
-    int_sin = np.arctan(k * em1 / (1.0 + k2 * e1)) * (g * (-2.0 * g))
-    int_cos = (tau + np.log1p(k2 * em2 / (1.0 + k2)) * g) * g
+    int_sin = xp.arctan(k * em1 / (1.0 + k2 * e1)) * (g * (-2.0 * g))
+    int_cos = (tau + xp.log1p(k2 * em2 / (1.0 + k2)) * g) * g
     # v = v̄ (cos ψ û - sin ψ û⊥), p = p1 + v̄ (∫cos ψ û - ∫sin ψ û⊥), û⊥ = (-ûy, ûx).
+    if xp is _FloatMath:
+        return (
+            px + int_cos * ux + int_sin * uy,
+            py + int_cos * uy - int_sin * ux,
+            cos_g * ux + sin_g * uy,
+            cos_g * uy - sin_g * ux,
+        )
     if out is None:
         out = tuple(np.empty_like(px) for _ in range(4))
     ox, oy, ovx, ovy = out
@@ -475,6 +572,54 @@ def step(
         rows = np.flatnonzero(captured)
         out[rows] = propagate(state[rows], u[rows], w[rows], capture_time[rows], params)
     return StepResult(state=out, captured=captured, capture_time=capture_time)
+
+
+State = tuple[float, float, float, float, float, float]
+
+
+def step_one(
+    state: State,
+    thrust: tuple[float, float],
+    evader_velocity: tuple[float, float],
+    dt: float,
+    params: GameParams,
+) -> tuple[State, bool, float]:
+    """:func:`step` of one game in Python floats, for the scalar envs (about 2 µs, not 50).
+
+    Args:
+        state: ``(xP, yP, vPx, vPy, xE, yE)`` as six floats.
+        thrust, evader_velocity: ``(x, y)`` floats, physical units.
+        dt: the step length (float).
+        params: the game bounds.
+
+    Returns:
+        ``(state, captured, capture_time)``: the six floats, bool and float (NaN if not captured)
+        of row 0 of :func:`step` on the one-row batch, bit for bit. NumPy's per-call overhead
+        (about 1 µs a ufunc on tiny arrays) would dominate a single game, so the motion runs on
+        floats through the same kernels (`_motion_one`); a game that may be captured within the
+        step (rare: the last step of an episode) goes through :func:`step` itself.
+    """
+    px, py, vx, vy, ex, ey = state
+    ux, uy = thrust
+    wx, wy = evader_velocity
+    vmax = float(params.pursuer_max_speed)
+    r = float(params.capture_radius)
+    # The early-out of `step` with this row's |w| (rounded down by at most an ulp, far below the
+    # 1e-12 margin on v̄): beyond `reach` the agents cannot meet within the step.
+    reach = r + (vmax * (1.0 + 1e-12) + math.sqrt(wx * wx + wy * wy)) * dt
+    dx = ex - px
+    dy = ey - py
+    if not dx * dx + dy * dy > reach * reach:
+        result = step(
+            np.array((state,)), np.array((thrust,)), np.array((evader_velocity,)), dt, params
+        )
+        return (
+            tuple(result.state[0].tolist()),
+            bool(result.captured[0]),
+            float(result.capture_time[0]),
+        )
+    qx, qy, qvx, qvy = _motion_one(px, py, vx, vy, ux, uy, dt, vmax)
+    return (qx, qy, qvx, qvy, ex + wx * dt, ey + wy * dt), False, math.nan  # eq. (et)
 
 
 def _capture(state, u, w, dt, out_t, rows, vmax, r, captured, capture_time):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
@@ -230,8 +231,9 @@ class PursuitEvasionParallelEnv(ParallelEnv):
             dtype=np.float64,
         )
 
+        self._obs_low, self._obs_high = low_obs, high_obs
         self._np_random: np.random.Generator | None = None
-        self._state: FloatArray | None = None
+        self._state: core.State | None = None
         self._steps = 0
         self._time = 0.0
         self._capture_time: float | None = None
@@ -295,7 +297,7 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         potential = self._phi(state)
 
         self.params = params
-        self._state = state
+        self._state = tuple(state.tolist())
         self._steps = 0
         self._time = 0.0
         self._capture_time = None
@@ -317,57 +319,51 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         dict[str, dict[str, Any]],
     ]:
         """Play one step of ``dt``; ``actions`` maps each agent to its action."""
-        if self._state is None:
-            raise RuntimeError("call reset() before step()")
+        # The state is a tuple of Python floats and every check and formula runs on floats
+        # (pe_env.core's scalar path): NumPy's per-call overhead would dominate a single game.
         if not self.agents:
+            if self._state is None:
+                raise RuntimeError("call reset() before step()")
             raise RuntimeError("the episode is over (capture or time limit): call reset()")
-        unknown = set(actions) - set(core.AGENTS)
-        if unknown:
-            raise ValueError(
-                f"actions for unknown agents {sorted(unknown)}: agents are {core.AGENTS}"
-            )
-        for agent in core.AGENTS:
-            if agent not in actions:
-                raise ValueError(
-                    f"no action for {agent}: step() needs one for each of {core.AGENTS}"
-                )
-        pursuer_action = core.validate_action(actions["pursuer"], "pursuer")
-        evader_action = core.validate_action(actions["evader"], "evader")
+        if len(actions) != 2 or "pursuer" not in actions or "evader" not in actions:
+            _check_agents(actions)
+        pursuer_action = core.action_components(actions["pursuer"], "pursuer")
+        evader_action = core.action_components(actions["evader"], "evader")
 
-        result = core.transition(
-            self._state[None], pursuer_action[None], evader_action[None], self.dt, self.params
+        next_state, captured, elapsed = core.transition_one(
+            self._state, pursuer_action, evader_action, self.dt, self.params
         )
-        next_state = result.state[0]
-        captured = bool(result.captured[0])
-        elapsed = float(result.elapsed[0])
-        reward = float(core.pursuer_reward(elapsed, captured, self.capture_bonus))
-        potential = 0.0 if captured else self._phi(next_state)
+        reward = core.pursuer_reward(elapsed, captured, self.capture_bonus)
         if self.reward_shaping is not None:
-            reward += self.shaping_gamma * potential - self._potential
+            potential = 0.0 if captured else self._phi(next_state)
+            reward = reward + core.shaping_reward(self._potential, potential, self.shaping_gamma)
+            self._potential = potential
 
         self._state = next_state
-        self._potential = potential
         self._steps += 1
         self._time += elapsed
         if captured:
             self._capture_time = self._time
-        truncated = not captured and self._steps >= self.max_steps
+        truncated = core.is_truncated(self._steps, captured, self.max_steps)
         if captured or truncated:
             self.agents = []
         if self._renderer is not None:
-            self._renderer.record(next_state)
+            self._renderer.record(np.array(next_state))
             if self.render_mode == "human":
                 self.render()
-        rewards = {"pursuer": reward, "evader": -reward}
-        terminations = dict.fromkeys(core.AGENTS, captured)
-        truncations = dict.fromkeys(core.AGENTS, truncated)
-        return self._observations(), rewards, terminations, truncations, self._infos()
+        return (
+            self._observations(),
+            {"pursuer": reward, "evader": -reward},
+            {"pursuer": captured, "evader": captured},
+            {"pursuer": truncated, "evader": truncated},
+            self._infos(),
+        )
 
     def state(self) -> FloatArray:
         """The raw state ``(xP, yP, vPx, vPy, xE, yE)``, a float64 (6,) copy."""
         if self._state is None:
             raise RuntimeError("call reset() before state()")
-        return self._state.copy()
+        return np.array(self._state)
 
     def render(self) -> npt.NDArray[np.uint8] | None:
         """An RGB frame (H, W, 3) uint8 in ``"rgb_array"`` mode; draws the window in ``"human"``."""
@@ -379,7 +375,9 @@ class PursuitEvasionParallelEnv(ParallelEnv):
             return None
         if self._state is None:
             raise RuntimeError("call reset() before render()")
-        return self._renderer.render(self._state, self.params, self._time, self._capture_time)
+        return self._renderer.render(
+            np.array(self._state), self.params, self._time, self._capture_time
+        )
 
     def close(self) -> None:
         """Close the render window, if any."""
@@ -388,27 +386,36 @@ class PursuitEvasionParallelEnv(ParallelEnv):
 
     # ---- helpers -----------------------------------------------------------------------------
 
-    def _phi(self, state: FloatArray) -> float:
+    def _phi(self, state: FloatArray | core.State) -> float:
         if self.reward_shaping is None:
             return 0.0
-        value = float(self.reward_shaping(state.copy()))
-        if not np.isfinite(value):
+        value = float(self.reward_shaping(np.array(state, dtype=np.float64)))
+        if not math.isfinite(value):
             raise ValueError(f"reward_shaping returned {value} (must be finite) at state {state}")
         return value
 
     def _observations(self) -> dict[str, npt.NDArray[np.float32]]:
         assert self._state is not None
-        space = self._observation_spaces["pursuer"]
-        # The clip only absorbs float rounding: validate_state guarantees the bounds.
-        obs = np.clip(core.observe(self._state).astype(np.float32), space.low, space.high)
-        return {agent: obs.copy() for agent in core.AGENTS}
+        obs = core.observe_clipped(self._state, self._obs_low, self._obs_high)
+        return {"pursuer": obs, "evader": obs.copy()}
 
     def _infos(self) -> dict[str, dict[str, Any]]:
-        captured = self._capture_time is not None
+        time, capture_time = self._time, self._capture_time
+        captured = capture_time is not None
         return {
-            agent: {"time": self._time, "captured": captured, "capture_time": self._capture_time}
-            for agent in core.AGENTS
+            "pursuer": {"time": time, "captured": captured, "capture_time": capture_time},
+            "evader": {"time": time, "captured": captured, "capture_time": capture_time},
         }
+
+
+def _check_agents(actions: Mapping[str, npt.ArrayLike]) -> None:
+    """``ValueError`` unless ``actions`` has exactly one action for each agent."""
+    unknown = set(actions) - set(core.AGENTS)
+    if unknown:
+        raise ValueError(f"actions for unknown agents {sorted(unknown)}: agents are {core.AGENTS}")
+    for agent in core.AGENTS:
+        if agent not in actions:
+            raise ValueError(f"no action for {agent}: step() needs one for each of {core.AGENTS}")
 
 
 def _is_real(value: object) -> bool:

@@ -37,9 +37,16 @@ class GameParams:
     capture_radius: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("pursuer_max_accel", "pursuer_max_speed", "evader_max_speed", "capture_radius"):
+        for name in (
+            "pursuer_max_accel",
+            "pursuer_max_speed",
+            "evader_max_speed",
+            "capture_radius",
+        ):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+            if isinstance(value, bool) or not isinstance(
+                value, (int, float, np.floating, np.integer)
+            ):
                 raise ValueError(f"{name} must be a real number, got {value!r}")
             value = float(value)
             if not math.isfinite(value):

@@ -110,6 +110,13 @@ class RandomPolicy:
         return actions[0] if single else actions
 
 
+def _line_of_sight(batch: FloatArray) -> FloatArray:
+    """Unit vectors from P to E of (N, 6) states; +x where the agents coincide."""
+    line_of_sight = batch[:, 4:6] - batch[:, 0:2]
+    norm = np.linalg.norm(line_of_sight, axis=1, keepdims=True)
+    return np.where(norm > 0.0, line_of_sight / np.where(norm > 0.0, norm, 1.0), [1.0, 0.0])
+
+
 class StraightPolicy:
     """Full effort along a heading fixed at :meth:`reset`: the line of sight from P to E then.
 
@@ -125,14 +132,11 @@ class StraightPolicy:
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
         batch, _ = _batch(states)
-        line_of_sight = batch[:, 4:6] - batch[:, 0:2]
-        norm = np.linalg.norm(line_of_sight, axis=1, keepdims=True)
-        heading = np.where(norm > 0.0, line_of_sight / np.where(norm > 0.0, norm, 1.0), [1.0, 0.0])
         if mask is None or self._heading is None or len(self._heading) != len(batch):
-            self._heading = heading
+            self._heading = _line_of_sight(batch)
         else:
-            rows = np.asarray(mask, dtype=bool).reshape(-1)
-            self._heading[rows] = heading[rows]
+            rows = np.flatnonzero(np.asarray(mask, dtype=bool).reshape(-1))
+            self._heading[rows] = _line_of_sight(batch[rows])
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = _batch(states)

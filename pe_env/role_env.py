@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
-from pe_env.core import validate_action
+from pe_env.core import action_components
 from pe_env.parallel_env import PursuitEvasionParallelEnv
 from pe_env.params import GameParams
 from pe_env.policy import Policy, make_policy
@@ -144,8 +144,8 @@ class RoleEnv(gym.Env):
         if not self.parallel_env.agents:
             raise RuntimeError("call reset() before step(), and again once an episode has ended")
         # Checked before the opponent acts, so that a bad action leaves the opponent untouched too.
-        action = validate_action(action, self.role)
-        opponent_action = validate_action(
+        action = action_components(action, self.role)
+        opponent_action = action_components(
             self.opponent.act(self.parallel_env.state()), f"{self.opponent_role} (opponent policy)"
         )
         observations, rewards, terminations, truncations, infos = self.parallel_env.step(

@@ -54,13 +54,20 @@ def rollout(
         dt: control period; each action is held constant for ``dt`` (the env is exact inside it).
         max_time: episode time limit.
     """
+    from pe_env import core
     from pe_env.parallel_env import parallel_env
     from pe_env.policy import make_policy
 
     pursuer = make_policy(pursuer, "pursuer", params, dt=dt)
     evader = make_policy(evader, "evader", params, dt=dt)
-    penv = parallel_env(params=params, dt=dt, max_time=max_time)
-    penv.reset(options={"state": np.asarray(initial_state, dtype=np.float64)})
+    initial_state = np.asarray(initial_state, dtype=np.float64)
+    distance = float(np.hypot(*(initial_state[4:6] - initial_state[0:2])))
+    horizon = core.horizon_steps(dt, max_time) * dt
+    max_distance = core.default_max_distance(
+        params, horizon, max(distance, core.DEFAULT_INITIAL_DISTANCE[1])
+    )
+    penv = parallel_env(params=params, dt=dt, max_time=max_time, max_distance=max_distance)
+    penv.reset(options={"state": initial_state})
     state = penv.state()
     pursuer.reset(state)
     evader.reset(state)

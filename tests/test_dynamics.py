@@ -20,6 +20,7 @@ from pe_env.dynamics import (
     propagate,
     pursuer_motion,
     step,
+    step_one,
     time_to_max_speed,
 )
 from pe_env.params import SCENARIOS, GameParams
@@ -368,3 +369,56 @@ def test_shapes_and_layout() -> None:
         step(state, u[:3], w, 0.1, params)
     empty = step(np.zeros((0, 6)), np.zeros((0, 2)), np.zeros((0, 2)), 0.1, params)
     assert empty.state.shape == (0, 6) and empty.captured.shape == (0,)
+
+
+# --- the scalar path -------------------------------------------------------------------------
+
+
+def _bits(values) -> list[int]:
+    return np.asarray(values, dtype=np.float64).view(np.int64).tolist()
+
+
+def _assert_step_one_is_step(state, u, w, dt, params) -> None:
+    """`step_one` on floats gives row 0 of `step` on the one-row batch, bit for bit."""
+    batch = step(np.array([state]), np.array([u]), np.array([w]), dt, params)
+    got, captured, capture_time = step_one(
+        tuple(map(float, state)), tuple(map(float, u)), tuple(map(float, w)), float(dt), params
+    )
+    assert all(type(c) is float for c in got) and type(captured) is bool
+    assert _bits(got) == _bits(batch.state[0])
+    assert captured == batch.captured[0]
+    assert _bits([capture_time]) == _bits(batch.capture_time[:1])
+
+
+@settings(max_examples=400, deadline=None)
+@given(pursuer_rows(), durations, angles, unit, st.floats(0.0, 3.0, **finite), angles)
+def test_step_one_is_step_bit_for_bit(row, dt, e_angle, e_speed, gap, bearing) -> None:
+    p, v, u = row
+    params = GameParams(1.0, VMAX, 0.5, 0.1)
+    w = 0.5 * e_speed * np.array([math.cos(e_angle), math.sin(e_angle)])
+    # The evader from just beyond the capture radius (captures inside the step) to far away.
+    e = p + (0.1 + gap * (1.0 + dt)) * np.array([math.cos(bearing), math.sin(bearing)])
+    _assert_step_one_is_step(np.concatenate((p, v, e)), u, w, dt, params)
+
+
+def test_step_one_on_degenerate_rows_and_captures() -> None:
+    params = GameParams(1.0, VMAX, 0.5, 0.05)
+    far = [40.0, -30.0]
+    for v, u in (
+        ([0.0, 0.0], [0.0, 0.0]),
+        ([VMAX, 0.0], [0.0, 0.0]),
+        ([0.0, VMAX], [0.8, 0.0]),
+        ([0.0, VMAX], [0.0, -0.8]),
+        ([VMAX, 0.0], [1e-300, 1e-300]),
+        ([VMAX * (1 + 1e-15), 0.0], [0.0, 0.0]),
+        ([VMAX * (1 + 1e-15), 0.0], [0.0, 1.0]),
+        ([1.99, 0.0], [1.0, 0.0]),  # crosses the cap within the step
+    ):
+        for dt in (0.0, 0.01, 1.7):
+            _assert_step_one_is_step([1.0, 2.0, *v, *far], u, [0.3, 0.1], dt, params)
+    # Head-on: captured within the step, through the batched search.
+    _assert_step_one_is_step([0.0, 0.0, 1.0, 0.0, 0.1, 0.0], [1.0, 0.0], [0.0, 0.0], 0.1, params)
+    _, captured, capture_time = step_one(
+        (0.0, 0.0, 1.0, 0.0, 0.1, 0.0), (1.0, 0.0), (0.0, 0.0), 0.1, params
+    )
+    assert captured and 0.0 < capture_time < 0.1

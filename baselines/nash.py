@@ -1,0 +1,1333 @@
+"""Value and Nash headings of the game of arXiv 2508.01570, computed from the definition.
+
+State ``x = (xP, yP, vPx, vPy, xE, yE)``: the pursuer P is a double integrator with thrust
+``|u| <= ā_P`` and a hard speed cap ``|v_P| <= v̄_P``, the evader E a single integrator with speed
+``<= v̄_E < v̄_P``. P minimises the capture time, E maximises it.
+
+The quantity computed (``PAPER_NOTES.md``, item 3) is
+
+    V(x) = sup over evader headings θE of T(θE),
+    T(θE) = the first time t at which the straight-line evader xE + v̄E t (cos θE, sin θE) lies in
+            P's reachable region R(t) at time t, dilated by the capture radius r,
+
+where R(t) is bounded by the "full thrust along θ until the cap, then coast" positions
+``X(θ, t)`` of eqs. (pt) and (op'). That curve is star-shaped about ``c(t) = xP + vP t``: with
+``m = min(t, t_θ)`` (``t_θ`` of eq. (tptp)), ``X(θ, t) = c(t) + ā_P (m t - m²/2) (cos θ, sin θ)``,
+and partial thrust fills the segment from ``c(t)``. The curve is C¹ across the switch
+``t = t_θ`` between the circular arc of eq. (cp) and the saturated arc of eq. (op').
+
+Algorithm
+---------
+All computations run in units where ``ā_P = v̄_P = 1`` (lengths ``v̄P²/āP``, times ``v̄P/āP``).
+
+* **Contact curve Z.** Its points are the pairs (thrust heading θP, time τ) at which
+  ``X(θP, τ)`` lies on E's reachable circle ``|X - xE| = v̄E τ``; each maps to the evader heading
+  θE at which the two meet. On the saturated arc (τ >= t_θ) a θP gives at most two times, the
+  roots of the quadratic (t2t)/(tpm) (the larger is the paper's eq. (oppr) objective), kept only
+  where ``τ >= t_θ`` (the paper does not check this; it is what makes (oppr)'s spurious maxima,
+  notes item 3). On the circular arc (τ <= t_θ) Z is the intersection of two circles, sampled in τ
+  between consecutive roots of the tangency quartics ``Γ∓(τ) = |c_P - c_E|² - (R_P + r ∓ R_E)²``
+  (the internal one is eq. (queq); the external one bounds the intervals where the circles meet),
+  each root found robustly (below).
+* **Lower envelope.** ``T(θE)`` is the smallest τ over the points of Z above θE. Because the curve
+  is star-shaped, two points of Z at the same (θE, τ) are the same point, so Z's image is a set of
+  simple curves; the envelope's supremum is either a smooth local maximum of τ along Z (a
+  tangency of E's circle with the region boundary: a root of eq. (queq), or a stationary point of
+  (oppr)'s roots over θP), or a **fold**: a point where Z turns back in θE, across which the
+  envelope jumps up to another sheet (a "sweep", e.g. the pursuer passing through E's circle). The
+  supremum there is the envelope just beyond the fold.
+* **Exact first contact.** For any heading θE, ``T(θE)`` is computed from the definition: the first
+  positive root of the quartic ``|xE + v̄E t u_E - c(t)|² = (R_P(t) + r)²`` at which the contact
+  direction is still unsaturated, and the first meeting with a saturated trajectory (a sign change
+  of ``O × W`` over the θP grid, refined). Every such value is a lower bound of V.
+* **Certificate (most states).** V <= max τ over Z. The highest point of Z (a refined local
+  maximum, or a valid tangency root) is computed; if its evader line meets no earlier contact, V
+  equals it. Otherwise (folds, end games) V is the maximum of ``T`` over all smooth maxima and
+  tangency points and over both sides (``± 1e-9`` rad) of every fold, the folds located on the
+  sampled branches of Z and refined by golden-section search.
+
+Quartic roots (eqs. (queq) and the line quartic): the roots in ``(0, t_max]`` are bracketed between
+the critical points (closed-form cubic, polished by Newton) and refined by safeguarded Newton;
+a critical point where ``|Γ|`` is at rounding level counts as a double root (a tangency that rounding
+would turn into a complex pair), so nothing near-double is dropped and no root filter of the form
+``t >= 2 v̄E/āP`` (Algorithm 1, notes items 1 and 5) is used.
+
+Capture radius: ``params.capture_radius = r > 0`` dilates the region by ``r``. This is exact on the
+circular arc (radius ``R_P + r``) and in every first-contact computation; see ``_RADIUS_NOTE``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pe_env.params import GameParams
+
+__all__ = [
+    "NashSolution",
+    "hamiltonian_gap",
+    "hji_residual",
+    "pursuer_reachable_boundary",
+    "solve",
+    "time_to_max_speed",
+    "value",
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+# Coarse thrust-heading grid that locates the saturated components of Z (uniform, offset so
+# that no grid heading is exactly along an axis of a symmetric state).
+_N_COARSE = 64
+# Samples per saturated component (cosine-clustered towards its ends).
+_N_SAT = 32
+# Samples (in τ) per interval between consecutive tangency roots, on the circular arc.
+_N_ARC = 24
+# Offset (rad) on both sides of a fold at which the envelope is evaluated.
+_FOLD_EPS = 1e-9
+# A critical point of a quartic with |value| <= _DOUBLE_ROOT_TOL * (scale of its terms) is a
+# double root.
+_DOUBLE_ROOT_TOL = 1e-14
+# Relative slack of the "first contact is the top point itself" certificate.
+_CERT_TOL = 1e-10
+# Golden-section iterations of the fold / maximum refinements.
+_GOLDEN_ITERS = 48
+# States per block (keeps the (block, headings) temporaries in cache).
+_CHUNK = 2048
+# States per block of the full search.
+_CHUNK_FULL = 512
+_TWO_PI = 2.0 * np.pi
+_GOLD = (np.sqrt(5.0) - 1.0) / 2.0
+
+
+@dataclass(frozen=True)
+class NashSolution:
+    """Value and equilibrium headings at one state, or at each of a batch of states.
+
+    Attributes:
+        capture_time: the game value V(x), seconds; ``()`` or ``(N,)``.
+        pursuer_heading: thrust direction θP* (rad, in (-π, π]) of the bang-coast trajectory that
+            meets the evader at V.
+        evader_heading: the maximising evader heading θE* (rad).
+        case: 1 if the capture comes before the pursuer reaches its top speed along θP*
+            (``V <= t_θ(θP*)``), else 2. ``int`` or ``(N,)`` int array.
+        capture_point: ``(2,)`` or ``(N, 2)``: where the two meet, ``xE + v̄E V (cos θE*, sin θE*)``.
+    """
+
+    capture_time: float | FloatArray
+    pursuer_heading: float | FloatArray
+    evader_heading: float | FloatArray
+    case: int | npt.NDArray[np.int64]
+    capture_point: FloatArray
+
+
+# --------------------------------------------------------------------------------------------
+# Closed-form pieces (scaled units: ā_P = v̄_P = 1)
+# --------------------------------------------------------------------------------------------
+
+
+def _cap_terms(vx, vy, ux, uy):
+    """Eq. (tptp) in scaled units: ``s = v·u``, ``w = v×u``, ``S = sqrt(1 - w²)``, ``t_θ = S - s``.
+
+    Returns ``(w, S, t_θ)``. ``S`` is computed as ``sqrt((1 - |v|²) + s²)`` and ``t_θ`` as
+    ``(1 - |v|²) / (S + s)`` when ``s > 0``, both free of cancellation on and near the cap; a speed
+    above the cap by rounding counts as on the cap.
+    """
+    s = vx * ux + vy * uy
+    w = vx * uy - vy * ux
+    # S² = 1 - w² = (1 - |v|²) + s²: both terms >= 0, no cancellation near the cap.
+    spare = np.maximum(1.0 - (vx * vx + vy * vy), 0.0)
+    big_s = np.sqrt(spare + s * s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tcap = np.where(s > 0.0, spare / (big_s + s), big_s - s)
+    return w, big_s, tcap
+
+
+def _sat_terms(dx, dy, vx, vy, ux, uy):
+    """Saturated motion along u, eq. (pq): relative virtual origin O and capped velocity p.
+
+    After the cap the pursuer's position relative to xE is ``O + p τ`` (eq. (op')), with
+    ``O = d - (t_θ²/2) u`` and ``p = v + t_θ u`` (``|p| = 1``).
+    """
+    w, big_s, tcap = _cap_terms(vx, vy, ux, uy)
+    half = 0.5 * tcap * tcap
+    ox = dx - half * ux
+    oy = dy - half * uy
+    px = big_s * ux + w * uy
+    py = big_s * uy - w * ux
+    return ox, oy, px, py, tcap
+
+
+def _sat_roots(ox, oy, px, py, tcap, e):
+    """Both roots of eq. (t2t) ``(1 - e²) τ² + 2 (O·p) τ + |O|² = 0`` and their validity.
+
+    Returns ``(tau_hi, tau_lo, ok_hi, ok_lo, disc)``; a root is valid when it is real, positive and
+    not before the cap time (``τ >= t_θ``: only then does eq. (op') describe the motion).
+    """
+    a2 = 1.0 - e * e
+    b = ox * px + oy * py
+    c = ox * ox + oy * oy
+    disc = b * b - a2 * c
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    hi = (sq - b) / a2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo = np.where(hi > 0.0, c / (a2 * hi), -1.0)
+    real = (disc >= 0.0) & (hi > 0.0)
+    return hi, lo, real & (hi >= tcap), real & (lo >= tcap) & (lo > 0.0), disc
+
+
+def _circle_points(dx, dy, vx, vy, e, r, tau, sign):
+    """Points of the circular-arc part of Z at time τ (scaled units).
+
+    The circle of E's reachable positions (centre xE = 0, radius e τ) meets the circle of eq. (cp)
+    (centre ``c = d + v τ``, radius ``τ²/2 + r``). ``sign = ±1`` picks the intersection. Returns
+    ``(thE, mx, my, valid)``: the evader heading of the point, the point, and whether the contact
+    direction (from ``c``) is still unsaturated at τ (``t_θ >= τ``) and the circles meet.
+    """
+    cx = dx + vx * tau
+    cy = dy + vy * tau
+    dist = np.hypot(cx, cy)
+    rp = 0.5 * tau * tau + r
+    re = e * tau
+    with np.errstate(divide="ignore", invalid="ignore"):
+        safe = np.where(dist > 0.0, dist, 1.0)
+        along = (dist * dist + re * re - rp * rp) / (2.0 * safe)
+        h2 = re * re - along * along
+        h = np.sqrt(np.maximum(h2, 0.0)) * sign
+        ux, uy = cx / safe, cy / safe
+        mx = along * ux - h * uy
+        my = along * uy + h * ux
+        qx, qy = mx - cx, my - cy
+        qn = np.hypot(qx, qy)
+        qn = np.where(qn > 0.0, qn, 1.0)
+        _, _, tcap = _cap_terms(vx, vy, qx / qn, qy / qn)
+    valid = (h2 >= 0.0) & (dist > 0.0) & (tcap >= tau * (1.0 - 1e-12))
+    return np.arctan2(my, mx), mx, my, valid
+
+
+def _wrap(a):
+    """Angle to (-π, π]."""
+    return np.pi - np.mod(np.pi - a, _TWO_PI)
+
+
+# --------------------------------------------------------------------------------------------
+# Polynomial roots
+# --------------------------------------------------------------------------------------------
+
+
+def _cubic_real_roots(b, c, d):
+    """Real roots of ``t³ + b t² + c t + d = 0``, shape ``(..., 3)``, NaN where not real.
+
+    Trigonometric form for three real roots, Cardano (cancellation-free) for one; two Newton
+    polishing steps.
+    """
+    p = c - b * b / 3.0
+    q = (2.0 * b * b / 27.0 - c / 3.0) * b + d
+    disc = (0.5 * q) ** 2 + (p / 3.0) ** 3
+    out = np.full(b.shape + (3,), np.nan)
+    with np.errstate(all="ignore"):
+        three = disc < 0.0
+        m = 2.0 * np.sqrt(np.maximum(-p / 3.0, 0.0))
+        arg = np.clip(3.0 * q / np.where(three, p * m, 1.0), -1.0, 1.0)
+        phi = np.arccos(arg) / 3.0
+        for k in range(3):
+            out[..., k] = np.where(three, m * np.cos(phi - _TWO_PI * k / 3.0), np.nan)
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        u = np.cbrt(-0.5 * q - np.where(q >= 0.0, sq, -sq))
+        one = np.where(u != 0.0, u - p / (3.0 * np.where(u != 0.0, u, 1.0)), 0.0)
+        out[..., 0] = np.where(three, out[..., 0], one)
+        t = out - (b / 3.0)[..., None]
+        bb, cc, dd = b[..., None], c[..., None], d[..., None]
+        for _ in range(2):
+            f = ((t + bb) * t + cc) * t + dd
+            fp = (3.0 * t + 2.0 * bb) * t + cc
+            step = np.where(fp != 0.0, f / np.where(fp != 0.0, fp, 1.0), 0.0)
+            t = t - np.where(np.abs(step) < 1e-3 * (1.0 + np.abs(t)), step, 0.0)
+    return t
+
+
+def _quartic_roots(c0, c1, c2, c3, hi):
+    """Roots in ``(0, hi]`` of ``f(t) = -t⁴/4 + c3 t³ + c2 t² + c1 t + c0`` (1-D arrays).
+
+    Returns ``(n, 4)`` roots, sorted, NaN-padded. The critical points (roots of the cubic ``f'``)
+    split ``[0, hi]`` into monotone pieces; a piece with a sign change holds exactly one root,
+    found by safeguarded Newton (bisection when a step leaves the bracket) to full precision. A
+    critical point where ``|f|`` is at rounding level of the terms is a double root and is kept.
+    """
+    n = c0.shape[0]
+    roots = np.full((n, 4), np.nan)
+    if n == 0:
+        return roots
+    crit = _cubic_real_roots(-3.0 * c3, -2.0 * c2, -c1)
+    crit = np.where((crit > 0.0) & (crit < hi[:, None]), crit, np.nan)
+    crit = np.sort(crit, axis=1)
+    ends = np.empty((n, 5))
+    ends[:, 0] = 0.0
+    prev = ends[:, 0]
+    for k in range(3):
+        prev = np.where(np.isnan(crit[:, k]), prev, crit[:, k])
+        ends[:, k + 1] = prev
+    ends[:, 4] = np.maximum(hi, prev)
+    a3, a2, a1, a0 = c3[:, None], c2[:, None], c1[:, None], c0[:, None]
+    fe = (((-0.25 * ends + a3) * ends + a2) * ends + a1) * ends + a0
+    sc = (((0.25 * ends + np.abs(a3)) * ends + np.abs(a2)) * ends + np.abs(a1)) * ends + np.abs(a0)
+    double = (np.abs(fe[:, 1:4]) <= _DOUBLE_ROOT_TOL * sc[:, 1:4]) & ~np.isnan(crit)
+    lo, up = ends[:, :-1], ends[:, 1:]
+    flo, fup = fe[:, :-1], fe[:, 1:]
+    change = (flo * fup < 0.0) & (up > lo)
+    ir, ic = np.nonzero(change)
+    if len(ir):
+        a = lo[ir, ic].copy()
+        b = up[ir, ic].copy()
+        fa = flo[ir, ic].copy()
+        fb = fup[ir, ic].copy()
+        k3, k2, k1, k0 = c3[ir], c2[ir], c1[ir], c0[ir]
+        t = a - fa * (b - a) / (fb - fa)
+        side = np.zeros(len(t))
+        live = np.arange(len(t))
+        for _ in range(60):
+            if len(live) == 0:
+                break
+            tt = t[live]
+            q3, q2, q1, q0 = k3[live], k2[live], k1[live], k0[live]
+            ft = (((-0.25 * tt + q3) * tt + q2) * tt + q1) * tt + q0
+            fp = ((-tt + 3.0 * q3) * tt + 2.0 * q2) * tt + q1
+            # Bracket update, Illinois-weighted (halve the value kept twice in a row).
+            left = np.signbit(ft) == np.signbit(fa[live])
+            sl = side[live]
+            fal, fbl = fa[live], fb[live]
+            a[live] = np.where(left, tt, a[live])
+            b[live] = np.where(left, b[live], tt)
+            fa[live] = np.where(left, ft, np.where(sl < 0, 0.5 * fal, fal))
+            fb[live] = np.where(left, np.where(sl > 0, 0.5 * fbl, fbl), ft)
+            side[live] = np.where(left, 1.0, -1.0)
+            al, bl, fal, fbl = a[live], b[live], fa[live], fb[live]
+            with np.errstate(all="ignore"):
+                tn = tt - ft / fp
+                rf = al - fal * (bl - al) / (fbl - fal)
+            rf = np.where((rf > al) & (rf < bl), rf, 0.5 * (al + bl))
+            tn = np.where((tn > al) & (tn < bl), tn, rf)
+            done = (np.abs(tn - tt) <= 2e-15 * (1.0 + np.abs(tt))) | (ft == 0.0) | (bl - al <= 0)
+            t[live] = np.where(ft == 0.0, tt, tn)
+            live = live[~done]
+        roots[ir, ic] = t
+    # A double root at the critical point closing piece k, where neither neighbour found a root.
+    for k in range(3):
+        put = double[:, k] & np.isnan(roots[:, k]) & np.isnan(roots[:, k + 1])
+        roots[:, k] = np.where(put, crit[:, k], roots[:, k])
+    return np.sort(roots, axis=1)
+
+
+# --------------------------------------------------------------------------------------------
+# The per-block problem
+# --------------------------------------------------------------------------------------------
+
+
+class _Block:
+    """Scaled data of a block of states, the tangency roots and the sampled contact curve Z."""
+
+    def __init__(self, d, v, e, r):
+        self.dx, self.dy = d[:, 0].copy(), d[:, 1].copy()
+        self.vx, self.vy = v[:, 0].copy(), v[:, 1].copy()
+        self.e, self.r = e, r
+        self.n = len(d)
+        speed = np.hypot(self.vx, self.vy)
+        # Every heading is saturated after t_max = 1 + |v| (Lemma 5, scaled).
+        self.tmax = 1.0 + np.minimum(speed, 1.0)
+        self._tangency()
+        self._sat_components()
+
+    # ---- closed-form evaluations at arbitrary (row, parameter) ----
+    def sat_terms(self, rows, theta):
+        return _sat_terms(
+            self.dx[rows], self.dy[rows], self.vx[rows], self.vy[rows], np.cos(theta), np.sin(theta)
+        )
+
+    def support(self, rows, theta):
+        """``min_{τ >= t_θ} Q(τ)`` of the quadratic (t2t): ``<= 0`` where θ has saturated contacts."""
+        ox, oy, px, py, tcap = self.sat_terms(rows, theta)
+        a2 = 1.0 - self.e * self.e
+        b = ox * px + oy * py
+        c = ox * ox + oy * oy
+        tt = np.maximum(-b / a2, tcap)
+        return (a2 * tt + 2.0 * b) * tt + c
+
+    def sat_at(self, rows, theta, branch):
+        """(τ, θE, valid) of the saturated branch (0: larger root, 1: smaller) at headings."""
+        ox, oy, px, py, tcap = self.sat_terms(rows, theta)
+        hi, lo, ok_hi, ok_lo, _ = _sat_roots(ox, oy, px, py, tcap, self.e)
+        tau = np.where(branch == 0, hi, lo)
+        ok = np.where(branch == 0, ok_hi, ok_lo)
+        the = np.arctan2(oy + py * tau, ox + px * tau)
+        return tau, the, ok
+
+    def arc_at(self, rows, tau, sign):
+        """(θE, valid) of the circular-arc branch ``sign`` at times τ."""
+        the, _, _, ok = _circle_points(
+            self.dx[rows], self.dy[rows], self.vx[rows], self.vy[rows], self.e, self.r, tau, sign
+        )
+        return the, ok
+
+    # ---- tangency quartics ----
+    def _tangency(self):
+        """Roots in (0, t_max] of Γ∓ (internal: eq. (queq); external) and their tangency points."""
+        e, r = self.e, self.r
+        d2 = self.dx**2 + self.dy**2
+        dv = self.dx * self.vx + self.dy * self.vy
+        v2 = self.vx**2 + self.vy**2
+        roots, the, thp, ok = [], [], [], []
+        for sigma in (-1.0, 1.0):
+            # Γσ(t) = |d + v t|² - (t²/2 + σ e t + r)²
+            c3 = np.full(self.n, -sigma * e)
+            c1 = 2.0 * dv - 2.0 * sigma * e * r
+            rts = _quartic_roots(d2 - r * r, c1, v2 - e * e - r, c3, self.tmax)
+            t = np.where(np.isnan(rts), 0.0, rts)
+            cx = self.dx[:, None] + self.vx[:, None] * t
+            cy = self.dy[:, None] + self.vy[:, None] * t
+            outward = np.arctan2(cy, cx)
+            inward = np.arctan2(-cy, -cx)
+            if sigma < 0:
+                # Internal: E inside P (the far side of E's circle) or P inside E.
+                th_e = np.where(0.5 * t * t + r >= e * t, inward, outward)
+                th_p = th_e
+            else:
+                # External: the point of E's circle towards c, reached from c inwards.
+                th_e, th_p = outward, inward
+            _, _, tcap = _cap_terms(self.vx[:, None], self.vy[:, None], np.cos(th_p), np.sin(th_p))
+            roots.append(rts)
+            the.append(th_e)
+            thp.append(th_p)
+            ok.append(~np.isnan(rts) & (tcap >= t * (1.0 - 1e-12)) & (t > 0.0))
+        self.tan_t = np.concatenate(roots, axis=1)
+        self.tan_the = np.concatenate(the, axis=1)
+        self.tan_thp = np.concatenate(thp, axis=1)
+        self.tan_ok = np.concatenate(ok, axis=1)
+
+    # ---- saturated part of Z: components in θP and dense samples ----
+    def _sat_components(self):
+        n = self.n
+        k0n = _N_COARSE
+        step = _TWO_PI / k0n
+        th0 = -np.pi + step * (np.arange(k0n) + 0.5)
+        rows = np.arange(n)
+        g0 = self.support(rows[:, None], th0[None, :])
+        kmax = np.argmax(g0, axis=1)
+        periodic = g0[rows, kmax] <= 0.0
+        # Roll every row so that it starts at its largest (positive) sample: runs do not wrap.
+        jj = np.arange(k0n)
+        ang = th0[kmax][:, None] + step * jj[None, :]
+        gr = g0[rows[:, None], (kmax[:, None] + jj[None, :]) % k0n]
+        neg = gr <= 0.0
+        neg[periodic] = False
+        prev = np.concatenate([np.zeros((n, 1), bool), neg[:, :-1]], axis=1)
+        nxt = np.concatenate([neg[:, 1:], np.zeros((n, 1), bool)], axis=1)
+        sr, sj = np.nonzero(neg & ~prev)
+        er, ej = np.nonzero(neg & ~nxt)
+        # Boundaries of the runs: g changes sign in (ang[j-1], ang[j]) and (ang[j], ang[j+1]).
+        lo_a, lo_b = ang[sr, sj - 1], ang[sr, sj]
+        hi_a = ang[er, ej]
+        hi_b = hi_a + step
+        # Hidden components: local minima of g > 0 between samples.
+        inner = np.zeros_like(neg)
+        inner[:, 1:-1] = (gr[:, 1:-1] > 0.0) & (gr[:, 1:-1] <= gr[:, :-2]) & (gr[:, 1:-1] <= gr[:, 2:])
+        inner[periodic] = False
+        hr, hj = np.nonzero(inner)
+        if len(hr):
+            mid = _refine_extremum(
+                lambda x: self.support(hr[:, None], x),
+                ang[hr, hj] - step,
+                ang[hr, hj] + step,
+                np.zeros(len(hr), bool),
+            )
+            dip = self.support(hr, mid) <= 0.0
+            hr, hj, mid = hr[dip], hj[dip], mid[dip]
+        else:
+            mid = np.zeros(0)
+        c_row = np.concatenate([sr, hr])
+        a_lo = np.concatenate([lo_a, ang[hr, hj] - step])
+        b_lo = np.concatenate([lo_b, mid])
+        a_hi = np.concatenate([hi_a, mid])
+        b_hi = np.concatenate([hi_b, ang[hr, hj] + step])
+        sup = lambda x, rows: self.support(rows, x)  # noqa: E731
+        lo = _illinois(sup, (c_row,), a_lo, b_lo, xtol=1e-12)
+        hi = _illinois(sup, (c_row,), a_hi, b_hi, xtol=1e-12)
+        c_per = np.zeros(len(c_row), bool)
+        pr = np.nonzero(periodic)[0]
+        c_row = np.concatenate([c_row, pr])
+        lo = np.concatenate([lo, th0[kmax[pr]]])
+        hi = np.concatenate([hi, th0[kmax[pr]] + _TWO_PI])
+        c_per = np.concatenate([c_per, np.ones(len(pr), bool)])
+        order = np.lexsort((lo, c_row))
+        self.c_row, c_lo, c_hi, self.c_per = c_row[order], lo[order], hi[order], c_per[order]
+        # Dense samples: cosine-clustered towards the ends (turning points / junctions), or
+        # uniform around the circle for a periodic component.
+        kc = _N_SAT
+        u_open = 0.5 * (1.0 - np.cos(np.pi * np.arange(kc) / (kc - 1)))
+        u_per = np.arange(kc) / kc
+        u = np.where(self.c_per[:, None], u_per[None, :], u_open[None, :])
+        th = c_lo[:, None] + (c_hi - c_lo)[:, None] * u
+        # A pursuer exactly on its cap has t_θ = 2 max(-v·u, 0): Z has kinks at the headings
+        # perpendicular to v. Put a sample exactly there (replacing the nearest inner one).
+        vx_c, vy_c = self.vx[self.c_row], self.vy[self.c_row]
+        capped = vx_c * vx_c + vy_c * vy_c >= 1.0 - 1e-12
+        if np.any(capped):
+            ci = np.nonzero(capped)[0]
+            heading = np.arctan2(vy_c[ci], vx_c[ci])
+            for side in (0.5 * np.pi, -0.5 * np.pi):
+                kink = c_lo[ci] + np.mod(heading + side - c_lo[ci], _TWO_PI)
+                inside = kink < c_hi[ci]
+                jn = np.argmin(np.abs(th[ci] - kink[:, None]), axis=1)
+                jn = np.clip(jn, 1, kc - 2)
+                th[ci[inside], jn[inside]] = kink[inside]
+            th.sort(axis=1)
+        cr = self.c_row[:, None]
+        ox, oy, px, py, tcap = self.sat_terms(cr, th)
+        hi_t, lo_t, ok_hi, ok_lo, disc = _sat_roots(ox, oy, px, py, tcap, self.e)
+        # The exact ends are roots of the support function: clamp rounding there.
+        ends = np.zeros(th.shape, bool)
+        ends[:, [0, -1]] = ~self.c_per[:, None]
+        if np.any(ends):
+            a2 = 1.0 - self.e * self.e
+            b = ox * px + oy * py
+            c = ox * ox + oy * oy
+            sq = np.sqrt(np.maximum(b * b - a2 * c, 0.0))
+            hi_e = (sq - b) / a2
+            with np.errstate(divide="ignore", invalid="ignore"):
+                lo_e = np.where(hi_e > 0, c / (a2 * hi_e), -1.0)
+            tol = tcap * (1.0 - 1e-9)
+            hi_t = np.where(ends, hi_e, hi_t)
+            lo_t = np.where(ends, lo_e, lo_t)
+            ok_hi = np.where(ends, (hi_e > 0) & (hi_e >= tol), ok_hi)
+            ok_lo = np.where(ends, (lo_e > 0) & (lo_e >= tol), ok_lo)
+        self.c_lo, self.c_hi = c_lo, c_hi
+        span = np.where(self.c_per, 1.0, c_hi - c_lo)
+        rel = (th - c_lo[:, None]) / span[:, None]
+        self.s_phi = np.where(
+            self.c_per[:, None], th - c_lo[:, None], np.arccos(np.clip(1.0 - 2.0 * rel, -1.0, 1.0))
+        )
+        self.s_th = th
+        self.s_o = (ox, oy)
+        self.s_p = (px, py)
+        self.s_tcap = tcap
+        self.s_tau = (hi_t, lo_t)
+        self.s_ok = (ok_hi, ok_lo)
+        self.s_the = tuple(np.arctan2(oy + py * t, ox + px * t) for t in (hi_t, lo_t))
+        # Per-state padding (for the first-contact scans): slot of each component in its row.
+        nc = len(self.c_row)
+        first = np.searchsorted(self.c_row, self.c_row, side="left")
+        slot = np.arange(nc) - first
+        self.n_slots = int(slot.max()) + 1 if nc else 1
+        self.c_slot = slot
+
+    # ---- exact first contact of evader lines ----
+    def first_contact(self, rows, the, skip=None, below=None, approx=False):
+        """First time each evader line (state ``rows``, heading ``the``) is captured.
+
+        Args:
+            rows, the: ``(q,)`` state index and evader heading of each line.
+            skip: optional ``(thp, tau)`` of a known saturated contact of each line (ignored).
+            below: optional ``(q,)``: only contacts earlier than about this need to be exact
+                (saturated meetings estimated later than ``1.05 below`` are not refined).
+            approx: estimate the saturated meetings (three Illinois steps, not converged).
+
+        Returns:
+            ``(T, case, thp)``: the time (``inf`` if none), 1 if the contact is on the circular
+            (unsaturated) arc, else 2, and the pursuer's thrust heading of the contact.
+        """
+        e, r = self.e, self.r
+        q = len(rows)
+        uex, uey = np.cos(the), np.sin(the)
+        dx, dy, vx, vy = self.dx[rows], self.dy[rows], self.vx[rows], self.vy[rows]
+        # Circular arc: |D + w s| = s²/2 + r, D = xE - xP = -d, w = e u_E - v.
+        wx, wy = e * uex - vx, e * uey - vy
+        c0 = dx * dx + dy * dy - r * r
+        c1 = -2.0 * (dx * wx + dy * wy)
+        c2 = wx * wx + wy * wy - r
+        rts = _quartic_roots(c0, c1, c2, np.zeros(q), self.tmax[rows])
+        s = np.where(np.isnan(rts), 0.0, rts)
+        relx = -dx[:, None] + wx[:, None] * s
+        rely = -dy[:, None] + wy[:, None] * s
+        rn = np.hypot(relx, rely)
+        rn = np.where(rn > 0.0, rn, 1.0)
+        _, _, tc = _cap_terms(vx[:, None], vy[:, None], relx / rn, rely / rn)
+        okc = ~np.isnan(rts) & (tc >= s * (1.0 - 1e-12))
+        s_circ = np.where(okc, s, np.inf)
+        j = np.argmin(s_circ, axis=1)
+        ar = np.arange(q)
+        t_circ = s_circ[ar, j]
+        thp_circ = np.arctan2(rely[ar, j], relx[ar, j])
+        t_sat, thp_sat = self._sat_contact(rows, uex, uey, skip, below, approx)
+        sat_first = t_sat < t_circ
+        t = np.where(sat_first, t_sat, t_circ)
+        case = np.where(sat_first, 2, 1)
+        thp = np.where(sat_first, thp_sat, thp_circ)
+        return t, case, thp
+
+    def _cross(self, rows, theta, uex, uey):
+        """``(O × W)/|W|``, ``-O·W/|W|²`` and t_θ at thrust headings θ (W = p - e u_E)."""
+        ox, oy, px, py, tcap = self.sat_terms(rows, theta)
+        wx, wy = px - self.e * uex, py - self.e * uey
+        w2 = wx * wx + wy * wy
+        return (ox * wy - oy * wx) / np.sqrt(w2), -(ox * wx + oy * wy) / w2, tcap
+
+    def _sat_contact(self, rows, uex, uey, skip=None, below=None, approx=False):
+        """First meeting of each evader line with a saturated trajectory (inf if none).
+
+        The relative motion ``O + (p - e u_E) s`` passes through 0 (a meeting at time
+        ``s = -O·W/|W|²``, valid when ``s >= t_θ``) where the cross product ``O × W`` vanishes:
+        its sign changes over the samples of the state's saturated components bracket the
+        meetings, which are refined by Illinois.
+        """
+        q = len(rows)
+        e = self.e
+        best_t = np.full(q, np.inf)
+        best_th = np.zeros(q)
+        starts = np.searchsorted(self.c_row, rows, side="left")
+        counts = np.searchsorted(self.c_row, rows, side="right") - starts
+        total = int(counts.sum())
+        if total == 0:
+            return best_t, best_th
+        qi = np.repeat(np.arange(q), counts)
+        ci = np.repeat(starts - np.cumsum(counts) + counts, counts) + np.arange(total)
+        ox, oy = self.s_o[0][ci], self.s_o[1][ci]
+        px, py = self.s_p[0][ci], self.s_p[1][ci]
+        wx, wy = px - e * uex[qi, None], py - e * uey[qi, None]
+        w2 = wx * wx + wy * wy
+        chi = (ox * wy - oy * wx) / np.sqrt(w2)
+        sv = -(ox * wx + oy * wy) / w2
+        per = self.c_per[ci]
+        th = self.s_th[ci]
+        tcap = self.s_tcap[ci]
+        nxt = np.roll(chi, -1, axis=1)
+        change = (chi == 0.0) | (chi * nxt < 0.0)
+        change[:, -1] &= per
+        # Samples on the line itself (|O × Ŵ| at rounding level): a flat stretch of Z, e.g. the
+        # forward headings of a pursuer on its cap, which all coast along the same line.
+        on_line = np.abs(chi) <= 1e-13 * (np.hypot(ox, oy) + 1.0)
+        change |= on_line
+        ir, ic = np.nonzero(change)
+        if len(ir) == 0:
+            return best_t, best_th
+        icn = (ic + 1) % th.shape[1]
+        a = th[ir, ic]
+        b = np.where(ic + 1 < th.shape[1], th[ir, icn], th[ir, icn] + _TWO_PI)
+        fa = np.where(on_line[ir, ic], 0.0, chi[ir, ic])
+        fb = nxt[ir, ic]
+        with np.errstate(all="ignore"):
+            lam = np.where(fa != fb, fa / (fa - fb), 0.0)
+        lam = np.clip(np.nan_to_num(lam), 0.0, 1.0)
+        s_est = sv[ir, ic] + lam * (sv[ir, icn] - sv[ir, ic])
+        t_est = tcap[ir, ic] + lam * (tcap[ir, icn] - tcap[ir, ic])
+        th_est = a + lam * (b - a)
+        qq = qi[ir]
+        keep = s_est > 0.0
+        if skip is not None:
+            sk_thp, sk_tau = skip[0][qq], skip[1][qq]
+            near = (np.abs(_wrap(th_est - sk_thp)) <= (b - a) + 1e-12) & (
+                np.abs(s_est - sk_tau) <= 1e-2 * sk_tau
+            )
+            keep &= ~near
+        if below is not None:
+            keep &= s_est <= 1.05 * below[qq] + 1e-12
+        sel = np.nonzero(keep)[0]
+        if len(sel) == 0:
+            return best_t, best_th
+        qq = qq[sel]
+        rr = rows[qq]
+        ex, ey = uex[qq], uey[qq]
+        root = _illinois(
+            lambda x, rr, ex, ey: self._cross(rr, x, ex, ey)[0],
+            (rr, ex, ey),
+            a[sel],
+            b[sel],
+            fa[sel],
+            fb[sel],
+            n_iter=3 if approx else 100,
+        )
+        _, s_r, tcap_r = self._cross(rr, root, ex, ey)
+        ok = (s_r > 0.0) & (s_r >= tcap_r * (1.0 - (1e-3 if approx else 1e-12)))
+        s_r = np.where(ok, s_r, np.inf)
+        np.minimum.at(best_t, qq, s_r)
+        hit = ok & (s_r == best_t[qq])
+        best_th[qq[hit]] = _wrap(root[hit])
+        return best_t, best_th
+
+
+# --------------------------------------------------------------------------------------------
+# Refinement helpers
+# --------------------------------------------------------------------------------------------
+
+
+def _golden(fun, lo, hi, maximize, n_iter=_GOLDEN_ITERS):
+    """Vectorised golden-section search of ``fun(x)`` on ``[lo, hi]`` (max where ``maximize``)."""
+    sgn = np.where(maximize, 1.0, -1.0)
+    a, b = lo.copy(), hi.copy()
+    c = b - _GOLD * (b - a)
+    d = a + _GOLD * (b - a)
+    fc, fd = sgn * fun(c), sgn * fun(d)
+    for _ in range(n_iter):
+        left = fc > fd  # the maximum is in [a, d]
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        new = np.where(left, b - _GOLD * (b - a), a + _GOLD * (b - a))
+        fn = sgn * fun(new)
+        c, d, fc, fd = (
+            np.where(left, new, d),
+            np.where(left, c, new),
+            np.where(left, fn, fd),
+            np.where(left, fc, fn),
+        )
+    return 0.5 * (a + b)
+
+
+def _refine_extremum(fun, lo, hi, maximize, n_first=5, n_polish=4):
+    """Extremum of ``fun`` on ``[lo, hi]`` per row: a stacked sample, then parabolic polishing.
+
+    ``fun(x)`` takes ``(m, k)`` parameters. ``n_first`` equally spaced samples locate the best
+    point; parabolas through a 3-point stencil kept inside the bracket (its width shrinking
+    8-fold each time) converge on a smooth extremum. The best point seen is returned, so an
+    extremum at an end of the bracket (or at a kink) is found too.
+    """
+    sgn = np.where(maximize, 1.0, -1.0)[:, None]
+    u = np.linspace(0.0, 1.0, n_first)[None, :]
+    x = lo[:, None] + (hi - lo)[:, None] * u
+    f = sgn * fun(x)
+    f = np.where(np.isnan(f), -np.inf, f)
+    k = np.argmax(f, axis=1)
+    ar = np.arange(len(lo))
+    best_x, best_f = x[ar, k], f[ar, k]
+    h = 0.5 * (hi - lo) / (n_first - 1)
+    for _ in range(n_polish):
+        c = np.clip(best_x, lo + h, hi - h)
+        xs = np.stack([c - h, c, c + h], axis=1)
+        fs = sgn * fun(xs)
+        fs = np.where(np.isnan(fs), -np.inf, fs)
+        f0, f1, f2 = fs[:, 0], fs[:, 1], fs[:, 2]
+        # Vertex of the parabola through (c - h, f0), (c, f1), (c + h, f2).
+        den = f0 - 2.0 * f1 + f2
+        with np.errstate(all="ignore"):
+            step = np.where(den < 0.0, 0.5 * h * (f0 - f2) / den, 0.0)
+        step = np.clip(np.nan_to_num(step, nan=0.0, posinf=0.0, neginf=0.0), -h, h)
+        xv = np.clip(c + step, lo, hi)
+        fv = sgn[:, 0] * fun(xv[:, None])[:, 0]
+        fv = np.where(np.isnan(fv), -np.inf, fv)
+        cand_x = np.concatenate([xs, xv[:, None], best_x[:, None]], axis=1)
+        cand_f = np.concatenate([fs, fv[:, None], best_f[:, None]], axis=1)
+        j = np.argmax(cand_f, axis=1)
+        best_x, best_f = cand_x[ar, j], cand_f[ar, j]
+        h = h / 8.0
+    return best_x
+
+
+def _illinois(fun, args, a, b, fa=None, fb=None, n_iter=100, xtol=1e-15):
+    """Vectorised Illinois (safeguarded regula falsi) root of ``fun(x, *args)`` in ``[a, b]``.
+
+    ``args`` are arrays aligned with ``a`` (subset as rows converge); ``fun(a)`` and ``fun(b)``
+    must have opposite signs or one of them be zero. A row stops when its step falls below
+    ``xtol (1 + |x|)`` or the bracket closes.
+    """
+    a = np.array(a, dtype=np.float64)
+    b = np.array(b, dtype=np.float64)
+    fa = fun(a, *args) if fa is None else np.array(fa, dtype=np.float64)
+    fb = fun(b, *args) if fb is None else np.array(fb, dtype=np.float64)
+    x = np.where(fb == 0.0, b, a)
+    side = np.zeros(a.shape)
+    live = np.nonzero((fa != 0.0) & (fb != 0.0))[0]
+    for _ in range(n_iter):
+        if len(live) == 0:
+            break
+        al, bl, fal, fbl = a[live], b[live], fa[live], fb[live]
+        with np.errstate(all="ignore"):
+            m = bl - fbl * (bl - al) / (fbl - fal)
+        lo_, hi_ = np.minimum(al, bl), np.maximum(al, bl)
+        m = np.where((m > lo_) & (m < hi_), m, 0.5 * (al + bl))
+        fm = fun(m, *(z[live] for z in args))
+        left = np.signbit(fm) == np.signbit(fal)
+        sl = side[live]
+        a[live] = np.where(left, m, al)
+        fa[live] = np.where(left, fm, np.where(sl < 0, 0.5 * fal, fal))
+        b[live] = np.where(left, bl, m)
+        fb[live] = np.where(left, np.where(sl > 0, 0.5 * fbl, fbl), fm)
+        side[live] = np.where(left, 1.0, -1.0)
+        tol = xtol * (1.0 + np.abs(m))
+        done = (fm == 0.0) | (np.abs(b[live] - a[live]) <= tol) | (np.abs(m - x[live]) <= tol)
+        x[live] = m
+        live = live[~done]
+    return x
+
+
+def _bisect_valid(valid_at, a, b, n_iter=44):
+    """Last valid point between ``a`` (valid) and ``b`` (invalid) of a predicate, by bisection."""
+    a = a.copy()
+    b = b.copy()
+    for _ in range(n_iter):
+        m = 0.5 * (a + b)
+        ok = valid_at(m)
+        a = np.where(ok, m, a)
+        b = np.where(ok, b, m)
+    return a
+
+
+# --------------------------------------------------------------------------------------------
+# Sampled branches of Z as circular sequences
+# --------------------------------------------------------------------------------------------
+
+
+class _Seqs:
+    """Circular sequences of samples along Z (the saturated or the circular-arc part).
+
+    Sequence ``i`` belongs to state ``state[i]`` and to a component whose branch parameter ``x``
+    (θP on the saturated part, τ on the circular arc) runs over ``[lo[i], hi[i]]``. Samples are
+    indexed by the cosine parameter ``φ`` (``x = lo + (hi - lo)(1 - cos φ)/2``, ``φ ∈ [0, π]``;
+    ``x = lo + φ`` on a periodic component): the square-root behaviour of Z at the ends of a
+    component (a merge of two branches at a tangency or a turning point) is smooth in φ.
+    Arrays ``(m, S)``: ``phi``, ``br`` (branch: 0/1 saturated root, ±1 circle intersection),
+    ``tau``, ``the``, ``ok``.
+    """
+
+    def __init__(self, blk, kind, state, lo, hi, periodic, phi, br, tau, the, ok):
+        self.blk, self.kind = blk, kind
+        self.state, self.lo, self.hi, self.periodic = state, lo, hi, periodic
+        self.phi, self.br = phi, br
+        self.tau, self.the, self.ok = tau, the, ok
+
+    def param(self, i, phi):
+        lo, hi = self.lo[i], self.hi[i]
+        return np.where(self.periodic[i], lo + phi, lo + (hi - lo) * 0.5 * (1.0 - np.cos(phi)))
+
+    def evaluate(self, i, phi, br):
+        """``(τ, θE, valid, x)`` at sequence ``i``, cosine parameter ``phi``, branch ``br``."""
+        x = self.param(i, phi)
+        rows = self.state[i]
+        if self.kind == "sat":
+            tau, the, ok = self.blk.sat_at(rows, x, br.astype(np.int64))
+            return tau, the, ok, x
+        the, ok = self.blk.arc_at(rows, x, br)
+        return x, the, ok, x
+
+    def neighbours(self, i, j, step):
+        jn = (j + step) % self.phi.shape[1]
+        return jn, self.br[i, jn] == self.br[i, j]
+
+
+def _loop(a0, a1):
+    """Concatenate a branch forward and the other backward (a closed loop of samples)."""
+    return np.concatenate([a0, a1[:, ::-1]], axis=1)
+
+
+def _sat_sequences(blk, rows_mask=None):
+    """Saturated part: open components as loops (larger root forward, smaller back), periodic
+    components as one loop per root."""
+    sel = np.ones(len(blk.c_row), bool) if rows_mask is None else rows_mask[blk.c_row]
+    out = []
+    op = np.nonzero(sel & ~blk.c_per)[0]
+    if len(op):
+        phi = blk.s_phi[op]
+        zeros = np.zeros(phi.shape)
+        out.append(
+            _Seqs(
+                blk, "sat", blk.c_row[op], blk.c_lo[op], blk.c_hi[op], blk.c_per[op],
+                _loop(phi, phi), _loop(zeros, zeros + 1.0),
+                _loop(blk.s_tau[0][op], blk.s_tau[1][op]),
+                _loop(blk.s_the[0][op], blk.s_the[1][op]),
+                _loop(blk.s_ok[0][op], blk.s_ok[1][op]),
+            )
+        )
+    pe = np.nonzero(sel & blk.c_per)[0]
+    for b in (0, 1) if len(pe) else ():
+        phi = blk.s_phi[pe]
+        out.append(
+            _Seqs(
+                blk, "sat", blk.c_row[pe], blk.c_lo[pe], blk.c_hi[pe], blk.c_per[pe], phi,
+                np.full(phi.shape, float(b)), blk.s_tau[b][pe], blk.s_the[b][pe],
+                blk.s_ok[b][pe],
+            )
+        )
+    return out
+
+
+def _arc_sequences(blk, sub):
+    """Circular-arc part: one loop per interval between consecutive tangency roots where the
+    circles meet (intersection +1 forward in τ, -1 back)."""
+    times = np.sort(np.where(np.isnan(blk.tan_t[sub]), np.inf, blk.tan_t[sub]), axis=1)
+    tmax = blk.tmax[sub][:, None]
+    brk = np.concatenate([np.zeros((len(sub), 1)), np.minimum(times, tmax), tmax], axis=1)
+    lo_t, hi_t = brk[:, :-1], brk[:, 1:]
+    ir, ic = np.nonzero(hi_t - lo_t > 1e-13 * tmax)
+    if len(ir) == 0:
+        return []
+    rows = sub[ir]
+    a_t, b_t = lo_t[ir, ic], hi_t[ir, ic]
+    mid = 0.5 * (a_t + b_t)
+    cx = blk.dx[rows] + blk.vx[rows] * mid
+    cy = blk.dy[rows] + blk.vy[rows] * mid
+    dist = np.hypot(cx, cy)
+    rp = 0.5 * mid * mid + blk.r
+    re = blk.e * mid
+    meet = (dist >= np.abs(rp - re)) & (dist <= rp + re)
+    rows, a_t, b_t = rows[meet], a_t[meet], b_t[meet]
+    if len(rows) == 0:
+        return []
+    phi1 = np.linspace(0.0, np.pi, _N_ARC)
+    phi1[0], phi1[-1] = 2e-6, np.pi - 2e-6
+    u = 0.5 * (1.0 - np.cos(phi1))
+    taus = a_t[:, None] + (b_t - a_t)[:, None] * u[None, :]
+    rr = np.repeat(rows[:, None], _N_ARC, axis=1)
+    the_p, ok_p = blk.arc_at(rr, taus, 1.0)
+    the_m, ok_m = blk.arc_at(rr, taus, -1.0)
+    phi = np.repeat(phi1[None, :], len(rows), axis=0)
+    ones = np.ones(taus.shape)
+    return [
+        _Seqs(
+            blk, "arc", rows, a_t, b_t, np.zeros(len(rows), bool), _loop(phi, phi),
+            _loop(ones, -ones), _loop(taus, taus), _loop(the_p, the_m), _loop(ok_p, ok_m),
+        )
+    ]
+
+
+def _refine_segments(seq, i, j, value, maximize):
+    """Refine an extremum of ``value`` ('tau' or 'the') next to sample (i, j) of ``seq``.
+
+    Each neighbouring segment of the same branch is searched separately (so a kink at a
+    sample, e.g. the cap kink, bounds both searches). Returns ``[(states, tau, the, ok, x)]`` of
+    the refined points (x: the branch parameter), one entry per side.
+    """
+    here = seq.phi[i, j]
+    br = seq.br[i, j]
+    ref = seq.the[i, j]
+    ii, bb = i[:, None], br[:, None]
+    if value == "tau":
+
+        def fun(x):
+            tau, _, ok, _ = seq.evaluate(ii, x, bb)
+            return np.where(ok, tau, -np.inf)
+
+    else:
+
+        def fun(x):
+            _, the, ok, _ = seq.evaluate(ii, x, bb)
+            return np.where(ok, _wrap(the - ref[:, None]), np.nan)
+
+    mx = np.full(len(i), maximize) if np.ndim(maximize) == 0 else maximize
+    out = []
+    for step in (-1, 1):
+        jn, same = seq.neighbours(i, j, step)
+        other = np.where(same & seq.ok[i, jn], seq.phi[i, jn], here)
+        phi = _refine_extremum(fun, np.minimum(here, other), np.maximum(here, other), mx)
+        tau, the, ok, x = seq.evaluate(i, phi, br)
+        out.append((seq.state[i], tau, the, ok, x))
+    return out
+
+
+def _discrete_extrema(seq, values, valid):
+    """Samples that are local extrema of ``values`` along the sequence among valid triples.
+
+    Differences at rounding level count as flat, and the ends of a flat run count as extrema
+    (a pursuer on its cap coasts along one line for a whole range of thrust headings, so Z has
+    plateaus there). Returns ``(i, j, is_max)``.
+    """
+    prev_ok = np.roll(valid, 1, axis=1)
+    next_ok = np.roll(valid, -1, axis=1)
+    with np.errstate(invalid="ignore"):
+        d1 = values - np.roll(values, 1, axis=1)
+        d2 = np.roll(values, -1, axis=1) - values
+    tol = 1e-12 * (1.0 + np.abs(np.where(np.isfinite(values), values, 0.0)))
+    s1 = np.where(np.abs(d1) <= tol, 0, np.sign(d1))
+    s2 = np.where(np.abs(d2) <= tol, 0, np.sign(d2))
+    both = valid & prev_ok & next_ok
+    is_max = both & (s1 >= 0) & (s2 <= 0) & ((s1 != 0) | (s2 != 0))
+    is_min = both & (s1 <= 0) & (s2 >= 0) & ((s1 != 0) | (s2 != 0))
+    i, j = np.nonzero(is_max | is_min)
+    return i, j, is_max[i, j]
+
+
+# --------------------------------------------------------------------------------------------
+# Solve a block
+# --------------------------------------------------------------------------------------------
+
+
+def _top_of_z(blk):
+    """Highest point of Z per state: ``(τ, θE, θP, case)`` (``τ = -inf`` where Z is empty)."""
+    n = blk.n
+    ar = np.arange(n)
+    tv = np.where(blk.tan_ok, blk.tan_t, -np.inf)
+    jt = np.argmax(tv, axis=1)
+    top_val = tv[ar, jt]
+    top_the = blk.tan_the[ar, jt]
+    top_thp = blk.tan_thp[ar, jt]
+    top_case = np.ones(n, dtype=np.int64)
+
+    def offer(rows, tau_c, the_c, ok_c, thp_c):
+        nonlocal top_val
+        val = np.where(ok_c, tau_c, -np.inf)
+        best_row = np.full(n, -np.inf)
+        np.maximum.at(best_row, rows, val)
+        upd = best_row > top_val
+        top_val = np.where(upd, best_row, top_val)
+        win = upd[rows] & (val == best_row[rows])
+        top_the[rows[win]] = the_c[win]
+        top_thp[rows[win]] = thp_c[win]
+        top_case[rows[win]] = 2
+
+    for seq in _sat_sequences(blk):
+        tau = np.where(seq.ok, seq.tau, -np.inf)
+        # The best sample (a maximum even where its neighbours are invalid) ...
+        i = np.arange(tau.shape[0])
+        j = np.argmax(tau, axis=1)
+        x = seq.param(i, seq.phi[i, j])
+        offer(seq.state[i], seq.tau[i, j], seq.the[i, j], seq.ok[i, j], x)
+        # ... and every discrete local maximum, refined on both neighbouring segments.
+        i, j, is_max = _discrete_extrema(seq, tau, seq.ok)
+        i, j = i[is_max], j[is_max]
+        if len(i):
+            for cand in _refine_segments(seq, i, j, "tau", True):
+                offer(*cand)
+    return top_val, top_the, _wrap(top_thp), top_case
+
+
+def _top_fast(blk):
+    """Highest point of Z per state, cheaply: ``(τ, θE, θP, case, exact)``.
+
+    The best saturated sample is refined by parabolas (through it and its neighbours, then two
+    polishing steps) and checked for stationarity; ``exact`` is False where that cannot be
+    trusted (a run end, a plateau, a failed check), and the caller then falls back on the full
+    search. Valid tangency roots compete exactly.
+    """
+    n = blk.n
+    ar = np.arange(n)
+    tv = np.where(blk.tan_ok, blk.tan_t, -np.inf)
+    jt = np.argmax(tv, axis=1)
+    top_val = tv[ar, jt]
+    top_the = blk.tan_the[ar, jt]
+    top_thp = blk.tan_thp[ar, jt]
+    top_case = np.ones(n, dtype=np.int64)
+    exact = np.ones(n, dtype=bool)
+    seqs = _sat_sequences(blk)
+    # Best sample of each sequence, then of each state.
+    best = np.full(n, -np.inf)
+    picks = []
+    for g, seq in enumerate(seqs):
+        tau = np.where(seq.ok, seq.tau, -np.inf)
+        j = np.argmax(tau, axis=1)
+        i = np.arange(len(j))
+        val = tau[i, j]
+        np.maximum.at(best, seq.state, val)
+        picks.append((i, j, val))
+    for g, seq in enumerate(seqs):
+        i, j, val = picks[g]
+        win = np.isfinite(val) & (val == best[seq.state]) & (val > top_val[seq.state])
+        i, j = i[win], j[win]
+        if len(i) == 0:
+            continue
+        st = seq.state[i]
+        jm, same_m = seq.neighbours(i, j, -1)
+        jp, same_p = seq.neighbours(i, j, 1)
+        br = seq.br[i, j]
+        x0, x1, x2 = seq.phi[i, jm], seq.phi[i, j], seq.phi[i, jp]
+        f0, f1, f2 = seq.tau[i, jm], seq.tau[i, j], seq.tau[i, jp]
+        interior = same_m & same_p & seq.ok[i, jm] & seq.ok[i, jp] & (x0 != x1) & (x2 != x1)
+        tol = 1e-12 * (1.0 + np.abs(f1))
+        plateau = (np.abs(f0 - f1) <= tol) | (np.abs(f2 - f1) <= tol)
+        ok_here = interior & ~plateau
+        ii, bb = i[:, None], br[:, None]
+
+        def fun(x, ii=ii, bb=bb):
+            tau, _, ok, _ = seq.evaluate(ii, x, bb)
+            return np.where(ok, tau, -np.inf)
+
+        with np.errstate(all="ignore"):
+            num = (x1 - x0) ** 2 * (f1 - f2) - (x1 - x2) ** 2 * (f1 - f0)
+            den = (x1 - x0) * (f1 - f2) - (x1 - x2) * (f1 - f0)
+            xv = x1 - 0.5 * num / den
+        lo, hi = np.minimum(x0, x2), np.maximum(x0, x2)
+        xv = np.where(np.isfinite(xv), np.clip(xv, lo, hi), x1)
+        h = 0.05 * (hi - lo)
+        for _ in range(2):
+            c = np.clip(xv, lo + h, hi - h)
+            fs = fun(np.stack([c - h, c, c + h], axis=1))
+            d2 = fs[:, 0] - 2.0 * fs[:, 1] + fs[:, 2]
+            with np.errstate(all="ignore"):
+                step = np.where(d2 < 0.0, 0.5 * h * (fs[:, 0] - fs[:, 2]) / d2, 0.0)
+            step = np.clip(np.nan_to_num(step, nan=0.0, posinf=0.0, neginf=0.0), -h, h)
+            xv = np.clip(c + step, lo, hi)
+            h = h * 0.02
+        # Stationarity check: no larger value a little to either side.
+        dx = 1e-6 * (hi - lo)
+        fc = fun(np.stack([xv - dx, xv, xv + dx], axis=1))
+        stationary = (fc[:, 1] >= fc[:, 0] - 1e-13 * np.abs(fc[:, 1])) & (
+            fc[:, 1] >= fc[:, 2] - 1e-13 * np.abs(fc[:, 1])
+        )
+        tau_r, the_r, ok_r, x_r = seq.evaluate(i, xv, br)
+        good = ok_here & ok_r & stationary & (tau_r >= f1)
+        val = np.where(good, tau_r, f1)
+        upd = val > top_val[st]
+        st_u = st[upd]
+        top_val[st_u] = val[upd]
+        top_the[st_u] = np.where(good, the_r, seq.the[i, j])[upd]
+        top_thp[st_u] = np.where(good, x_r, seq.param(i, seq.phi[i, j]))[upd]
+        top_case[st_u] = 2
+        exact[st_u] = good[upd]
+    return top_val, top_the, _wrap(top_thp), top_case, exact
+
+
+def _solve_block(d, v, e, r):
+    """Fast path for a block: value (scaled), θE*, θP*, case, and which rows are certified.
+
+    ``d = xP - xE`` and ``v`` in scaled units. Uncertified rows are left to ``_full_search``.
+    """
+    blk = _Block(d, v, e, r)
+    n = blk.n
+    rows_all = np.arange(n)
+    top_val, top_the, top_thp, top_case, exact = _top_fast(blk)
+    # Certificate: V <= max τ over Z; if the top point's evader line meets nothing earlier, V is
+    # that maximum. Its own contact is skipped (saturated tops) or found exactly (tangencies).
+    skip = (top_thp, np.where(top_case == 2, top_val, -1.0))
+    t_c, case_c, thp_c = blk.first_contact(rows_all, top_the, skip=skip, below=top_val)
+    t_c = np.where(top_case == 2, np.minimum(t_c, top_val), t_c)
+    cert = (
+        exact
+        & np.isfinite(top_val)
+        & (np.abs(t_c - top_val) <= _CERT_TOL * top_val + 1e-14)
+    )
+    value = np.where(cert, top_val, -np.inf)
+    thp_out = np.where(top_case == 2, top_thp, thp_c)
+    case_out = np.where(top_case == 2, 2, case_c)
+    return value, top_the, thp_out, case_out, cert
+
+
+def _solve_full(d, v, e, r):
+    """Full search for a block of states (those the fast path could not certify)."""
+    blk = _Block(d, v, e, r)
+    return _full_search(blk, np.arange(blk.n))
+
+
+def _full_search(blk, todo):
+    """V = max of the first-contact time over the candidate headings of the states ``todo``:
+    smooth maxima of τ along Z, tangency points, and both sides of every fold and run end."""
+    q_rows, q_the = [], []
+
+    def add(rows, the, ok=None):
+        rows = np.asarray(rows)
+        the = np.asarray(the, dtype=np.float64)
+        good = np.isfinite(the) if ok is None else (ok & np.isfinite(the))
+        q_rows.append(rows[good])
+        q_the.append(the[good])
+
+    def add_fold(rows, the, ok=None):
+        add(rows, the + _FOLD_EPS, ok)
+        add(rows, the - _FOLD_EPS, ok)
+
+    mask = np.zeros(blk.n, bool)
+    mask[todo] = True
+    ir, ic = np.nonzero(blk.tan_ok[todo])
+    add(todo[ir], blk.tan_the[todo][ir, ic])
+    seqs = _sat_sequences(blk, mask)
+    for seq in seqs:
+        # Smooth maxima of τ.
+        tau = np.where(seq.ok, seq.tau, -np.inf)
+        i, j, is_max = _discrete_extrema(seq, tau, seq.ok)
+        i, j = i[is_max], j[is_max]
+        if len(i):
+            add(seq.state[i], seq.the[i, j])
+            for rows, _, the, ok, _ in _refine_segments(seq, i, j, "tau", True):
+                add(rows, the, ok)
+    seqs = seqs + _arc_sequences(blk, todo)
+    for seq in seqs:
+        # Folds: local extrema of θE (unwrapped differences) along valid runs.
+        the_u = np.unwrap(seq.the, axis=1)
+        i, j, is_max = _discrete_extrema(seq, the_u, seq.ok)
+        if len(i):
+            add_fold(seq.state[i], seq.the[i, j])
+            for rows, _, the, ok, _ in _refine_segments(seq, i, j, "the", is_max):
+                add_fold(rows, the, ok)
+        # Run ends: the last valid sample before an invalid one. The extremum can sit on
+        # either side of it: refine the segment towards the valid neighbour and the one up to
+        # the exact end of validity (bisection), both ways.
+        for step in (-1, 1):
+            nb_ok = np.roll(seq.ok, -step, axis=1)
+            i, j = np.nonzero(seq.ok & ~nb_ok)
+            if len(i) == 0:
+                continue
+            rows = seq.state[i]
+            add_fold(rows, seq.the[i, j])
+            br = seq.br[i, j]
+            ref = seq.the[i, j]
+            here = seq.phi[i, j]
+            spans = []
+            jn, same = seq.neighbours(i, j, step)
+
+            def valid_at(x, i=i, br=br):
+                return seq.evaluate(i, x, br)[2]
+
+            end = _bisect_valid(valid_at, here, np.where(same, seq.phi[i, jn], here))
+            end = np.where(same, end, here)
+            _, the_e, ok_e, _ = seq.evaluate(i, end, br)
+            add_fold(rows, the_e, ok_e)
+            spans.append(end)
+            jb, same_b = seq.neighbours(i, j, -step)
+            spans.append(np.where(same_b & seq.ok[i, jb], seq.phi[i, jb], here))
+            ii, bb = i[:, None], br[:, None]
+
+            def fun(x, ii=ii, bb=bb, ref=ref):
+                _, the_, ok_, _ = seq.evaluate(ii, x, bb)
+                return np.where(ok_, _wrap(the_ - ref[:, None]), np.nan)
+
+            for other in spans:
+                lo, hi = np.minimum(here, other), np.maximum(here, other)
+                for mx in (True, False):
+                    x = _refine_extremum(fun, lo, hi, np.full(len(i), mx))
+                    _, the_x, ok_x, _ = seq.evaluate(i, x, br)
+                    add_fold(rows, the_x, ok_x)
+    q_rows = np.concatenate(q_rows)
+    q_the = _wrap(np.concatenate(q_the))
+    # Pass 1: interpolated estimates; pass 2: exact values for the headings that may win.
+    t_est, _, _ = blk.first_contact(q_rows, q_the, approx=True)
+    best_est = np.full(blk.n, -np.inf)
+    finite = np.isfinite(t_est)
+    np.maximum.at(best_est, q_rows[finite], t_est[finite])
+    keep = ~finite | (t_est >= best_est[q_rows] * (1.0 - 2e-2))
+    t_est = np.where(finite, t_est, np.inf)
+    q_rows, q_the, t_est = q_rows[keep], q_the[keep], t_est[keep]
+    t, case, thp = blk.first_contact(q_rows, q_the, below=t_est)
+    best = np.full(blk.n, -np.inf)
+    np.maximum.at(best, q_rows, t)
+    win = np.nonzero(t == best[q_rows])[0]
+    uniq, first = np.unique(q_rows[win], return_index=True)
+    pick = win[first]
+    out_v = best[todo]
+    out_the = np.zeros(len(todo))
+    out_thp = np.zeros(len(todo))
+    out_case = np.ones(len(todo), dtype=np.int64)
+    pos = np.searchsorted(todo, uniq)
+    out_the[pos] = q_the[pick]
+    out_thp[pos] = thp[pick]
+    out_case[pos] = case[pick]
+    return out_v, out_the, out_thp, out_case
+
+
+# --------------------------------------------------------------------------------------------
+# Public API
+# --------------------------------------------------------------------------------------------
+
+
+def _as_states(states):
+    arr = np.asarray(states, dtype=np.float64)
+    if arr.ndim not in (1, 2) or arr.shape[-1] != 6:
+        raise ValueError(f"states must have shape (6,) or (N, 6), got {arr.shape}")
+    return arr.reshape(-1, 6), arr.ndim == 1
+
+
+def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
+    """Game value and Nash headings.
+
+    Args:
+        states: ``(6,)`` or ``(N, 6)`` states ``(xP, yP, vPx, vPy, xE, yE)``; a pursuer speed above
+            the cap (by rounding) counts as on the cap.
+        params: the game's bounds.
+
+    Returns:
+        A ``NashSolution`` (scalars for a single state, arrays for a batch).
+    """
+    batch, single = _as_states(states)
+    if not np.all(np.isfinite(batch)):
+        raise ValueError("states must be finite")
+    a = params.pursuer_max_accel
+    vm = params.pursuer_max_speed
+    length = vm * vm / a
+    tscale = vm / a
+    e = params.evader_max_speed / vm
+    r = params.capture_radius / length
+    d = (batch[:, 0:2] - batch[:, 4:6]) / length
+    v = batch[:, 2:4] / vm
+    n = len(batch)
+    value_ = np.zeros(n)
+    the = np.zeros(n)
+    thp = np.zeros(n)
+    case = np.ones(n, dtype=np.int64)
+    dist = np.hypot(d[:, 0], d[:, 1])
+    caught = dist <= r
+    away = np.arctan2(-d[:, 1], -d[:, 0])
+    the[caught] = away[caught]
+    thp[caught] = away[caught]
+    live = np.nonzero(~caught)[0]
+    todo = []
+    for start in range(0, len(live), _CHUNK):
+        idx = live[start : start + _CHUNK]
+        vv, th_e, th_p, cs, cert = _solve_block(d[idx], v[idx], e, r)
+        value_[idx], the[idx], thp[idx], case[idx] = vv, th_e, th_p, cs
+        todo.append(idx[~cert])
+    todo = np.concatenate(todo) if todo else np.zeros(0, dtype=np.int64)
+    for start in range(0, len(todo), _CHUNK_FULL):
+        idx = todo[start : start + _CHUNK_FULL]
+        vv, th_e, th_p, cs = _solve_full(d[idx], v[idx], e, r)
+        value_[idx], the[idx], thp[idx], case[idx] = vv, th_e, th_p, cs
+    t_out = value_ * tscale
+    point = batch[:, 4:6] + params.evader_max_speed * t_out[:, None] * np.stack(
+        [np.cos(the), np.sin(the)], axis=1
+    )
+    the = _wrap(the)
+    thp = _wrap(thp)
+    if single:
+        return NashSolution(float(t_out[0]), float(thp[0]), float(the[0]), int(case[0]), point[0])
+    return NashSolution(t_out, thp, the, case, point)
+
+
+def value(states: npt.ArrayLike, params: GameParams) -> float | FloatArray:
+    """The game value V(x) (= ``solve(states, params).capture_time``)."""
+    return solve(states, params).capture_time
+
+
+def time_to_max_speed(
+    velocity: npt.ArrayLike, heading: npt.ArrayLike, params: GameParams
+) -> float | FloatArray:
+    """Eq. (tptp): time for the pursuer to reach ``v̄_P`` under full thrust along ``heading``.
+
+    Args:
+        velocity: ``(2,)`` or ``(..., 2)`` pursuer velocity.
+        heading: thrust heading(s), radians, broadcastable with ``velocity[..., 0]``.
+        params: the game's bounds.
+
+    Returns:
+        Seconds, ``>= 0`` (0 on the cap when thrusting outward); float for scalar inputs.
+    """
+    vel = np.asarray(velocity, dtype=np.float64) / params.pursuer_max_speed
+    th = np.asarray(heading, dtype=np.float64)
+    _, _, tcap = _cap_terms(vel[..., 0], vel[..., 1], np.cos(th), np.sin(th))
+    out = tcap * (params.pursuer_max_speed / params.pursuer_max_accel)
+    return float(out) if np.ndim(out) == 0 else out
+
+
+def pursuer_reachable_boundary(
+    state: npt.ArrayLike, params: GameParams, t: float, headings: npt.ArrayLike
+) -> FloatArray:
+    """Positions of "full thrust along each heading until the cap, then coast" at time ``t``.
+
+    Eqs. (pt) before the cap time and (op') after it; the closed curve they trace over all headings
+    bounds the pursuer's reachable region at time ``t``.
+
+    Args:
+        state: ``(6,)`` state (only the pursuer's part is used).
+        params: the game's bounds.
+        t: time, seconds, ``>= 0``.
+        headings: ``(K,)`` thrust headings, radians.
+
+    Returns:
+        ``(K, 2)`` positions.
+    """
+    x = np.asarray(state, dtype=np.float64).reshape(6)
+    th = np.asarray(headings, dtype=np.float64)
+    a = params.pursuer_max_accel
+    tcap = np.asarray(time_to_max_speed(x[2:4], th, params))
+    m = np.minimum(t, tcap)
+    gain = a * m * (t - 0.5 * m)
+    return np.stack(
+        [x[0] + x[2] * t + gain * np.cos(th), x[1] + x[3] * t + gain * np.sin(th)], axis=-1
+    )
+
+
+def hji_residual(*args, **kwargs):  # placeholder, defined below
+    raise NotImplementedError
+
+
+def hamiltonian_gap(*args, **kwargs):  # placeholder, defined below
+    raise NotImplementedError
