@@ -8,13 +8,14 @@ The quantity computed (``PAPER_NOTES.md``, item 3) is
 
     V(x) = sup over evader headings θE of T(θE),
     T(θE) = the first time t at which the straight-line evader xE + v̄E t (cos θE, sin θE) lies in
-            P's reachable region R(t) at time t, dilated by the capture radius r,
+            P's reachable region R(t) at time t,
 
 where R(t) is bounded by the "full thrust along θ until the cap, then coast" positions
 ``X(θ, t)`` of eqs. (pt) and (op'). That curve is star-shaped about ``c(t) = xP + vP t``: with
 ``m = min(t, t_θ)`` (``t_θ`` of eq. (tptp)), ``X(θ, t) = c(t) + ā_P (m t - m²/2) (cos θ, sin θ)``,
 and partial thrust fills the segment from ``c(t)``. The curve is C¹ across the switch
-``t = t_θ`` between the circular arc of eq. (cp) and the saturated arc of eq. (op').
+``t = t_θ`` between the circular arc of eq. (cp) and the saturated arc of eq. (op') (and, as
+checked numerically, convex).
 
 Algorithm
 ---------
@@ -26,9 +27,8 @@ All computations run in units where ``ā_P = v̄_P = 1`` (lengths ``v̄P²/āP``
   roots of the quadratic (t2t)/(tpm) (the larger is the paper's eq. (oppr) objective), kept only
   where ``τ >= t_θ`` (the paper does not check this; it is what makes (oppr)'s spurious maxima,
   notes item 3). On the circular arc (τ <= t_θ) Z is the intersection of two circles, sampled in τ
-  between consecutive roots of the tangency quartics ``Γ∓(τ) = |c_P - c_E|² - (R_P + r ∓ R_E)²``
-  (the internal one is eq. (queq); the external one bounds the intervals where the circles meet),
-  each root found robustly (below).
+  between consecutive roots of the tangency quartics ``Γ∓(τ) = |c_P - c_E|² - (R_P ∓ R_E)²``
+  (the internal one is eq. (queq); the external one bounds the intervals where the circles meet).
 * **Lower envelope.** ``T(θE)`` is the smallest τ over the points of Z above θE. Because the curve
   is star-shaped, two points of Z at the same (θE, τ) are the same point, so Z's image is a set of
   simple curves; the envelope's supremum is either a smooth local maximum of τ along Z (a
@@ -37,27 +37,41 @@ All computations run in units where ``ā_P = v̄_P = 1`` (lengths ``v̄P²/āP``
   envelope jumps up to another sheet (a "sweep", e.g. the pursuer passing through E's circle). The
   supremum there is the envelope just beyond the fold.
 * **Exact first contact.** For any heading θE, ``T(θE)`` is computed from the definition: the first
-  positive root of the quartic ``|xE + v̄E t u_E - c(t)|² = (R_P(t) + r)²`` at which the contact
+  positive root of the quartic ``|xE + v̄E t u_E - c(t)|² = R_P(t)²`` at which the contact
   direction is still unsaturated, and the first meeting with a saturated trajectory (a sign change
-  of ``O × W`` over the θP grid, refined). Every such value is a lower bound of V.
-* **Certificate (most states).** V <= max τ over Z. The highest point of Z (a refined local
-  maximum, or a valid tangency root) is computed; if its evader line meets no earlier contact, V
-  equals it. Otherwise (folds, end games) V is the maximum of ``T`` over all smooth maxima and
-  tangency points and over both sides (``± 1e-9`` rad) of every fold, the folds located on the
-  sampled branches of Z and refined by golden-section search.
+  of ``O × W`` over the sampled thrust headings, refined by Illinois). Every such value is a lower
+  bound of V, and V <= max τ over Z.
+* **Three tiers**, each on the states the previous one could not settle:
 
-Quartic roots (eqs. (queq) and the line quartic): the roots in ``(0, t_max]`` are bracketed between
-the critical points (closed-form cubic, polished by Newton) and refined by safeguarded Newton;
-a critical point where ``|Γ|`` is at rounding level counts as a double root (a tangency that rounding
-would turn into a complex pair), so nothing near-double is dropped and no root filter of the form
-``t >= 2 v̄E/āP`` (Algorithm 1, notes items 1 and 5) is used.
+  1. *Uniform grid* (``_UniformBlock``, 48 thrust headings): the highest point of Z (the best
+     saturated sample refined by parabolas and checked for stationarity, or a valid tangency
+     root) is V if its own evader line meets nothing earlier (the certificate). Trusted only with
+     one run of valid samples, no support dip narrower than the grid, and a pursuer not within 1%
+     of its cap.
+  2. *Component-adaptive sampling* (``_Block``): the saturated part of Z is located by the minima
+     of the support function ``min over τ >= t_θ`` of (t2t) on a coarse grid, each component
+     bounded exactly and resampled (cosine-clustered; extra samples around v⊥ near the cap);
+     same certificate.
+  3. *Full search* (``_full_search``, folds and end games): V is the maximum of ``T`` over all
+     smooth maxima, tangency points and both sides (``± 1e-9`` rad) of every fold and run end of
+     the sampled branches of Z (saturated and circular), each refined by a stacked-sample
+     parabolic search in the cosine parameter of its component.
 
-Capture radius: ``params.capture_radius = r > 0`` dilates the region by ``r``. This is exact on the
-circular arc (radius ``R_P + r``) and in every first-contact computation; see ``_RADIUS_NOTE``.
+Quartic roots (eq. (queq) and the line quartic): the roots in ``(0, t_max]`` are bracketed between
+the critical points (closed-form cubic, polished by Newton) and refined by safeguarded Newton; a
+critical point where ``|Γ|`` is at rounding level counts as a double root (a tangency that
+rounding would turn into a complex pair), so nothing near-double is dropped, and no root filter
+of the form ``t >= 2 v̄E/āP`` (Algorithm 1, notes items 1 and 5) is used.
+
+Capture radius: **point capture**. ``params.capture_radius`` only decides the states that are
+captured already (``|xP - xE| <= r`` gives V = 0); elsewhere V is the point-capture value. The
+circular arc and the tangency quartics are written for a radius (``R_P + r``), but the saturated
+arc would need its offset curve (a non-quadratic root per heading), which is not implemented.
 """
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,6 +83,7 @@ __all__ = [
     "NashSolution",
     "hamiltonian_gap",
     "hji_residual",
+    "intercept_time",
     "pursuer_reachable_boundary",
     "solve",
     "time_to_max_speed",
@@ -79,9 +94,15 @@ FloatArray = npt.NDArray[np.float64]
 
 # Coarse thrust-heading grid that locates the saturated components of Z (uniform, offset so
 # that no grid heading is exactly along an axis of a symmetric state).
-_N_COARSE = 64
+_N_COARSE = 40
 # Samples per saturated component (cosine-clustered towards its ends).
-_N_SAT = 32
+_N_SAT = 24
+# Uniform heading grid of the cheap first tier.
+_N_UNIFORM = 48
+# Extra samples per component for the headings perpendicular to a (nearly) capped velocity,
+# and the margin 1 - |v|²/v̄P² under which a pursuer counts as nearly capped.
+_N_KINK = 14
+_NEAR_CAP = 1e-2
 # Samples (in τ) per interval between consecutive tangency roots, on the circular arc.
 _N_ARC = 24
 # Offset (rad) on both sides of a fold at which the envelope is evaluated.
@@ -91,22 +112,26 @@ _FOLD_EPS = 1e-9
 _DOUBLE_ROOT_TOL = 1e-14
 # Relative slack of the "first contact is the top point itself" certificate.
 _CERT_TOL = 1e-10
-# Golden-section iterations of the fold / maximum refinements.
-_GOLDEN_ITERS = 48
 # States per block (keeps the (block, headings) temporaries in cache).
-_CHUNK = 2048
+_CHUNK = 4096
 # States per block of the full search.
 _CHUNK_FULL = 512
+# Worker threads for large batches.
+_THREADS = 2
 _TWO_PI = 2.0 * np.pi
-_GOLD = (np.sqrt(5.0) - 1.0) / 2.0
 
 
 @dataclass(frozen=True)
 class NashSolution:
     """Value and equilibrium headings at one state, or at each of a batch of states.
 
+    Where the supremum over evader headings is a one-sided limit (a fold of the contact curve),
+    ``evader_heading`` is 1e-9 rad to the good side of it and ``capture_time`` its exact
+    intercept time (within ~1e-9 relative of the supremum).
+
     Attributes:
-        capture_time: the game value V(x), seconds; ``()`` or ``(N,)``.
+        capture_time: the game value V(x), seconds; ``()`` or ``(N,)`` (point capture, zero
+            where the agents are within ``capture_radius`` already).
         pursuer_heading: thrust direction θP* (rad, in (-π, π]) of the bang-coast trajectory that
             meets the evader at V.
         evader_heading: the maximising evader heading θE* (rad).
@@ -182,8 +207,9 @@ def _circle_points(dx, dy, vx, vy, e, r, tau, sign):
 
     The circle of E's reachable positions (centre xE = 0, radius e τ) meets the circle of eq. (cp)
     (centre ``c = d + v τ``, radius ``τ²/2 + r``). ``sign = ±1`` picks the intersection. Returns
-    ``(thE, mx, my, valid)``: the evader heading of the point, the point, and whether the contact
-    direction (from ``c``) is still unsaturated at τ (``t_θ >= τ``) and the circles meet.
+    ``(thE, mx, my, valid, margin)``: the evader heading of the point, the point, whether the
+    contact direction (from ``c``) is still unsaturated at τ (``t_θ >= τ``) and the circles meet,
+    and a continuous margin of that condition (``>= 0`` where valid).
     """
     cx = dx + vx * tau
     cy = dy + vy * tau
@@ -203,7 +229,8 @@ def _circle_points(dx, dy, vx, vy, e, r, tau, sign):
         qn = np.where(qn > 0.0, qn, 1.0)
         _, _, tcap = _cap_terms(vx, vy, qx / qn, qy / qn)
     valid = (h2 >= 0.0) & (dist > 0.0) & (tcap >= tau * (1.0 - 1e-12))
-    return np.arctan2(my, mx), mx, my, valid
+    margin = np.minimum(h2 / (re * re + 1e-300), (tcap - tau) / (tcap + tau + 1e-300))
+    return np.arctan2(my, mx), mx, my, valid, margin
 
 
 def _wrap(a):
@@ -225,7 +252,7 @@ def _cubic_real_roots(b, c, d):
     p = c - b * b / 3.0
     q = (2.0 * b * b / 27.0 - c / 3.0) * b + d
     disc = (0.5 * q) ** 2 + (p / 3.0) ** 3
-    out = np.full(b.shape + (3,), np.nan)
+    out = np.full((*b.shape, 3), np.nan)
     with np.errstate(all="ignore"):
         three = disc < 0.0
         m = 2.0 * np.sqrt(np.maximum(-p / 3.0, 0.0))
@@ -252,8 +279,9 @@ def _quartic_roots(c0, c1, c2, c3, hi):
 
     Returns ``(n, 4)`` roots, sorted, NaN-padded. The critical points (roots of the cubic ``f'``)
     split ``[0, hi]`` into monotone pieces; a piece with a sign change holds exactly one root,
-    found by safeguarded Newton (bisection when a step leaves the bracket) to full precision. A
-    critical point where ``|f|`` is at rounding level of the terms is a double root and is kept.
+    found by safeguarded Newton (Illinois regula falsi when a step leaves the bracket) to full
+    precision. A critical point where ``|f|`` is at rounding level of the terms is a double root
+    and is kept.
     """
     n = c0.shape[0]
     roots = np.full((n, 4), np.nan)
@@ -285,32 +313,47 @@ def _quartic_roots(c0, c1, c2, c3, hi):
         k3, k2, k1, k0 = c3[ir], c2[ir], c1[ir], c0[ir]
         t = a - fa * (b - a) / (fb - fa)
         side = np.zeros(len(t))
-        live = np.arange(len(t))
+
+        def step(tt, a, b, fa, fb, side, q3, q2, q1, q0):
+            """One safeguarded Newton step on a bracket (Illinois-weighted regula falsi when a
+            Newton step leaves it); returns the updated bracket and whether it has converged."""
+            ft = (((-0.25 * tt + q3) * tt + q2) * tt + q1) * tt + q0
+            fp = ((-tt + 3.0 * q3) * tt + 2.0 * q2) * tt + q1
+            left = np.signbit(ft) == np.signbit(fa)
+            a2 = np.where(left, tt, a)
+            b2 = np.where(left, b, tt)
+            fa2 = np.where(left, ft, np.where(side < 0, 0.5 * fa, fa))
+            fb2 = np.where(left, np.where(side > 0, 0.5 * fb, fb), ft)
+            with np.errstate(all="ignore"):
+                tn = tt - ft / fp
+                rf = a2 - fa2 * (b2 - a2) / (fb2 - fa2)
+            rf = np.where((rf > a2) & (rf < b2), rf, 0.5 * (a2 + b2))
+            tn = np.where((tn > a2) & (tn < b2), tn, rf)
+            conv = (np.abs(tn - tt) <= 2e-15 * (1.0 + np.abs(tt))) | (ft == 0.0) | (b2 <= a2)
+            tn = np.where(ft == 0.0, tt, tn)
+            return tn, a2, b2, fa2, fb2, np.where(left, 1.0, -1.0), conv
+
+        # A few full-width steps (most brackets converge), then the stragglers alone.
+        for _ in range(6):
+            t, a, b, fa, fb, side, conv = step(t, a, b, fa, fb, side, k3, k2, k1, k0)
+        live = np.nonzero(~conv)[0]
         for _ in range(60):
             if len(live) == 0:
                 break
-            tt = t[live]
-            q3, q2, q1, q0 = k3[live], k2[live], k1[live], k0[live]
-            ft = (((-0.25 * tt + q3) * tt + q2) * tt + q1) * tt + q0
-            fp = ((-tt + 3.0 * q3) * tt + 2.0 * q2) * tt + q1
-            # Bracket update, Illinois-weighted (halve the value kept twice in a row).
-            left = np.signbit(ft) == np.signbit(fa[live])
-            sl = side[live]
-            fal, fbl = fa[live], fb[live]
-            a[live] = np.where(left, tt, a[live])
-            b[live] = np.where(left, b[live], tt)
-            fa[live] = np.where(left, ft, np.where(sl < 0, 0.5 * fal, fal))
-            fb[live] = np.where(left, np.where(sl > 0, 0.5 * fbl, fbl), ft)
-            side[live] = np.where(left, 1.0, -1.0)
-            al, bl, fal, fbl = a[live], b[live], fa[live], fb[live]
-            with np.errstate(all="ignore"):
-                tn = tt - ft / fp
-                rf = al - fal * (bl - al) / (fbl - fal)
-            rf = np.where((rf > al) & (rf < bl), rf, 0.5 * (al + bl))
-            tn = np.where((tn > al) & (tn < bl), tn, rf)
-            done = (np.abs(tn - tt) <= 2e-15 * (1.0 + np.abs(tt))) | (ft == 0.0) | (bl - al <= 0)
-            t[live] = np.where(ft == 0.0, tt, tn)
-            live = live[~done]
+            out = step(
+                t[live],
+                a[live],
+                b[live],
+                fa[live],
+                fb[live],
+                side[live],
+                k3[live],
+                k2[live],
+                k1[live],
+                k0[live],
+            )
+            t[live], a[live], b[live], fa[live], fb[live], side[live] = out[:6]
+            live = live[~out[6]]
         roots[ir, ic] = t
     # A double root at the critical point closing piece k, where neither neighbour found a root.
     for k in range(3):
@@ -327,7 +370,9 @@ def _quartic_roots(c0, c1, c2, c3, hi):
 class _Block:
     """Scaled data of a block of states, the tangency roots and the sampled contact curve Z."""
 
-    def __init__(self, d, v, e, r):
+    uniform = False
+
+    def __init__(self, d, v, e, r, tangency=True):
         self.dx, self.dy = d[:, 0].copy(), d[:, 1].copy()
         self.vx, self.vy = v[:, 0].copy(), v[:, 1].copy()
         self.e, self.r = e, r
@@ -335,8 +380,25 @@ class _Block:
         speed = np.hypot(self.vx, self.vy)
         # Every heading is saturated after t_max = 1 + |v| (Lemma 5, scaled).
         self.tmax = 1.0 + np.minimum(speed, 1.0)
-        self._tangency()
         self._sat_components()
+        if tangency:
+            self._tangency()
+
+    def tangency_for(self, rows):
+        """Compute the tangency roots for ``rows`` only (the others keep none)."""
+        n = self.n
+        self.tan_t = np.full((n, 8), np.nan)
+        self.tan_the = np.zeros((n, 8))
+        self.tan_thp = np.zeros((n, 8))
+        self.tan_ok = np.zeros((n, 8), bool)
+        if len(rows):
+            t, the, thp, ok = self._tangency_rows(rows)
+            self.tan_t[rows], self.tan_the[rows], self.tan_thp[rows], self.tan_ok[rows] = (
+                t,
+                the,
+                thp,
+                ok,
+            )
 
     # ---- closed-form evaluations at arbitrary (row, parameter) ----
     def sat_terms(self, rows, theta):
@@ -345,7 +407,7 @@ class _Block:
         )
 
     def support(self, rows, theta):
-        """``min_{τ >= t_θ} Q(τ)`` of the quadratic (t2t): ``<= 0`` where θ has saturated contacts."""
+        """``min over τ >= t_θ`` of the quadratic (t2t); ``<= 0`` where θ has saturated contacts."""
         ox, oy, px, py, tcap = self.sat_terms(rows, theta)
         a2 = 1.0 - self.e * self.e
         b = ox * px + oy * py
@@ -362,47 +424,67 @@ class _Block:
         the = np.arctan2(oy + py * tau, ox + px * tau)
         return tau, the, ok
 
+    def sat_margin(self, rows, theta, branch):
+        """A continuous margin of the validity of the saturated branch (``>= 0`` where valid):
+        the scaled discriminant of eq. (t2t), and the scaled excess of the root over t_θ."""
+        ox, oy, px, py, tcap = self.sat_terms(rows, theta)
+        hi, lo, _, _, disc = _sat_roots(ox, oy, px, py, tcap, self.e)
+        b = ox * px + oy * py
+        c = ox * ox + oy * oy
+        disc_n = disc / (b * b + (1.0 - self.e * self.e) * c + 1e-300)
+        tau = np.where(branch == 0, hi, lo)
+        late = (tau - tcap) / (np.abs(tau) + tcap + 1e-300)
+        return np.where(disc < 0.0, disc_n, np.minimum(disc_n, late))
+
     def arc_at(self, rows, tau, sign):
         """(θE, valid) of the circular-arc branch ``sign`` at times τ."""
-        the, _, _, ok = _circle_points(
+        the, _, _, ok, _ = _circle_points(
             self.dx[rows], self.dy[rows], self.vx[rows], self.vy[rows], self.e, self.r, tau, sign
         )
         return the, ok
 
+    def arc_margin(self, rows, tau, sign):
+        """A continuous margin of the validity of the circular-arc branch (``>= 0`` where valid)."""
+        return _circle_points(
+            self.dx[rows], self.dy[rows], self.vx[rows], self.vy[rows], self.e, self.r, tau, sign
+        )[4]
+
     # ---- tangency quartics ----
     def _tangency(self):
         """Roots in (0, t_max] of Γ∓ (internal: eq. (queq); external) and their tangency points."""
+        self.tan_t, self.tan_the, self.tan_thp, self.tan_ok = self._tangency_rows(np.arange(self.n))
+
+    def _tangency_rows(self, rows):
         e, r = self.e, self.r
-        d2 = self.dx**2 + self.dy**2
-        dv = self.dx * self.vx + self.dy * self.vy
-        v2 = self.vx**2 + self.vy**2
-        roots, the, thp, ok = [], [], [], []
-        for sigma in (-1.0, 1.0):
-            # Γσ(t) = |d + v t|² - (t²/2 + σ e t + r)²
-            c3 = np.full(self.n, -sigma * e)
-            c1 = 2.0 * dv - 2.0 * sigma * e * r
-            rts = _quartic_roots(d2 - r * r, c1, v2 - e * e - r, c3, self.tmax)
-            t = np.where(np.isnan(rts), 0.0, rts)
-            cx = self.dx[:, None] + self.vx[:, None] * t
-            cy = self.dy[:, None] + self.vy[:, None] * t
-            outward = np.arctan2(cy, cx)
-            inward = np.arctan2(-cy, -cx)
-            if sigma < 0:
-                # Internal: E inside P (the far side of E's circle) or P inside E.
-                th_e = np.where(0.5 * t * t + r >= e * t, inward, outward)
-                th_p = th_e
-            else:
-                # External: the point of E's circle towards c, reached from c inwards.
-                th_e, th_p = outward, inward
-            _, _, tcap = _cap_terms(self.vx[:, None], self.vy[:, None], np.cos(th_p), np.sin(th_p))
-            roots.append(rts)
-            the.append(th_e)
-            thp.append(th_p)
-            ok.append(~np.isnan(rts) & (tcap >= t * (1.0 - 1e-12)) & (t > 0.0))
-        self.tan_t = np.concatenate(roots, axis=1)
-        self.tan_the = np.concatenate(the, axis=1)
-        self.tan_thp = np.concatenate(thp, axis=1)
-        self.tan_ok = np.concatenate(ok, axis=1)
+        dx, dy, vx, vy = self.dx[rows], self.dy[rows], self.vx[rows], self.vy[rows]
+        d2 = dx * dx + dy * dy
+        dv = dx * vx + dy * vy
+        v2 = vx * vx + vy * vy
+        # Both quartics in one call: Γσ(t) = |d + v t|² - (t²/2 + σ e t + r)², σ = -1 then +1.
+        sig = np.concatenate([np.full(len(rows), -1.0), np.ones(len(rows))])
+        two = lambda z: np.concatenate([z, z])  # noqa: E731
+        rts = _quartic_roots(
+            two(d2 - r * r),
+            two(2.0 * dv) - 2.0 * sig * e * r,
+            two(v2 - e * e - r),
+            -sig * e,
+            two(self.tmax[rows] * (1.0 + 1e-9)),
+        )
+        rts = np.concatenate([rts[: len(rows)], rts[len(rows) :]], axis=1)
+        sigma = np.concatenate([np.full(4, -1.0), np.ones(4)])[None, :]
+        t = np.where(np.isnan(rts), 0.0, rts)
+        cx = dx[:, None] + vx[:, None] * t
+        cy = dy[:, None] + vy[:, None] * t
+        outward = np.arctan2(cy, cx)
+        inward = np.arctan2(-cy, -cx)
+        # Internal (σ = -1): E inside P (far side of E's circle) or P inside E. External: the
+        # point of E's circle towards c, reached from c inwards.
+        th_int = np.where(0.5 * t * t + r >= e * t, inward, outward)
+        th_e = np.where(sigma < 0, th_int, outward)
+        th_p = np.where(sigma < 0, th_int, inward)
+        _, _, tcap = _cap_terms(vx[:, None], vy[:, None], np.cos(th_p), np.sin(th_p))
+        ok = ~np.isnan(rts) & (tcap >= t * (1.0 - 1e-12)) & (t > 0.0)
+        return rts, th_e, th_p, ok
 
     # ---- saturated part of Z: components in θP and dense samples ----
     def _sat_components(self):
@@ -430,7 +512,9 @@ class _Block:
         hi_b = hi_a + step
         # Hidden components: local minima of g > 0 between samples.
         inner = np.zeros_like(neg)
-        inner[:, 1:-1] = (gr[:, 1:-1] > 0.0) & (gr[:, 1:-1] <= gr[:, :-2]) & (gr[:, 1:-1] <= gr[:, 2:])
+        inner[:, 1:-1] = (
+            (gr[:, 1:-1] > 0.0) & (gr[:, 1:-1] <= gr[:, :-2]) & (gr[:, 1:-1] <= gr[:, 2:])
+        )
         inner[periodic] = False
         hr, hj = np.nonzero(inner)
         if len(hr):
@@ -439,6 +523,8 @@ class _Block:
                 ang[hr, hj] - step,
                 ang[hr, hj] + step,
                 np.zeros(len(hr), bool),
+                n_first=3,
+                n_polish=2,
             )
             dip = self.support(hr, mid) <= 0.0
             hr, hj, mid = hr[dip], hj[dip], mid[dip]
@@ -449,9 +535,15 @@ class _Block:
         b_lo = np.concatenate([lo_b, mid])
         a_hi = np.concatenate([hi_a, mid])
         b_hi = np.concatenate([hi_b, ang[hr, hj] + step])
-        sup = lambda x, rows: self.support(rows, x)  # noqa: E731
-        lo = _illinois(sup, (c_row,), a_lo, b_lo, xtol=1e-12)
-        hi = _illinois(sup, (c_row,), a_hi, b_hi, xtol=1e-12)
+        m = len(c_row)
+        ends = _illinois(
+            lambda x, rows: self.support(rows, x),
+            (np.concatenate([c_row, c_row]),),
+            np.concatenate([a_lo, a_hi]),
+            np.concatenate([b_lo, b_hi]),
+            xtol=1e-12,
+        )
+        lo, hi = ends[:m], ends[m:]
         c_per = np.zeros(len(c_row), bool)
         pr = np.nonzero(periodic)[0]
         c_row = np.concatenate([c_row, pr])
@@ -467,23 +559,33 @@ class _Block:
         u_per = np.arange(kc) / kc
         u = np.where(self.c_per[:, None], u_per[None, :], u_open[None, :])
         th = c_lo[:, None] + (c_hi - c_lo)[:, None] * u
-        # A pursuer exactly on its cap has t_θ = 2 max(-v·u, 0): Z has kinks at the headings
-        # perpendicular to v. Put a sample exactly there (replacing the nearest inner one).
+        # Near the cap, t_θ changes fast across the headings perpendicular to v (over an angle
+        # ~ sqrt(1 - |v|²); exactly on the cap t_θ = 2 max(-v·u, 0) has a kink there): extra
+        # samples at ψ⊥ + w {0, ±1, ±3, ±10}, w = max(sqrt(1 - |v|²), 1e-4), inside the component.
+        # Elsewhere the extra columns refine the base sampling (midpoints of its first gaps).
+        extra = 0.5 * (th[:, 1 : _N_KINK + 1] + th[:, 2 : _N_KINK + 2])
         vx_c, vy_c = self.vx[self.c_row], self.vy[self.c_row]
-        capped = vx_c * vx_c + vy_c * vy_c >= 1.0 - 1e-12
-        if np.any(capped):
-            ci = np.nonzero(capped)[0]
+        spare = np.maximum(1.0 - (vx_c * vx_c + vy_c * vy_c), 0.0)
+        near_cap = spare < _NEAR_CAP
+        if np.any(near_cap):
+            ci = np.nonzero(near_cap)[0]
             heading = np.arctan2(vy_c[ci], vx_c[ci])
+            w = np.maximum(np.sqrt(spare[ci]), 1e-4)
+            offs = np.array([0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0])
+            col = 0
             for side in (0.5 * np.pi, -0.5 * np.pi):
-                kink = c_lo[ci] + np.mod(heading + side - c_lo[ci], _TWO_PI)
-                inside = kink < c_hi[ci]
-                jn = np.argmin(np.abs(th[ci] - kink[:, None]), axis=1)
-                jn = np.clip(jn, 1, kc - 2)
-                th[ci[inside], jn[inside]] = kink[inside]
-            th.sort(axis=1)
+                kink = heading + side
+                for o in offs:
+                    pos = kink + o * w
+                    pos = c_lo[ci] + np.mod(pos - c_lo[ci], _TWO_PI)
+                    inside = pos < c_hi[ci]
+                    extra[ci[inside], col] = pos[inside]
+                    col += 1
+        th = np.sort(np.concatenate([th, extra], axis=1), axis=1)
+        kc = th.shape[1]
         cr = self.c_row[:, None]
         ox, oy, px, py, tcap = self.sat_terms(cr, th)
-        hi_t, lo_t, ok_hi, ok_lo, disc = _sat_roots(ox, oy, px, py, tcap, self.e)
+        hi_t, lo_t, ok_hi, ok_lo, _ = _sat_roots(ox, oy, px, py, tcap, self.e)
         # The exact ends are roots of the support function: clamp rounding there.
         ends = np.zeros(th.shape, bool)
         ends[:, [0, -1]] = ~self.c_per[:, None]
@@ -513,15 +615,9 @@ class _Block:
         self.s_tau = (hi_t, lo_t)
         self.s_ok = (ok_hi, ok_lo)
         self.s_the = tuple(np.arctan2(oy + py * t, ox + px * t) for t in (hi_t, lo_t))
-        # Per-state padding (for the first-contact scans): slot of each component in its row.
-        nc = len(self.c_row)
-        first = np.searchsorted(self.c_row, self.c_row, side="left")
-        slot = np.arange(nc) - first
-        self.n_slots = int(slot.max()) + 1 if nc else 1
-        self.c_slot = slot
 
     # ---- exact first contact of evader lines ----
-    def first_contact(self, rows, the, skip=None, below=None, approx=False):
+    def first_contact(self, rows, the, skip=None, below=None):
         """First time each evader line (state ``rows``, heading ``the``) is captured.
 
         Args:
@@ -529,7 +625,6 @@ class _Block:
             skip: optional ``(thp, tau)`` of a known saturated contact of each line (ignored).
             below: optional ``(q,)``: only contacts earlier than about this need to be exact
                 (saturated meetings estimated later than ``1.05 below`` are not refined).
-            approx: estimate the saturated meetings (three Illinois steps, not converged).
 
         Returns:
             ``(T, case, thp)``: the time (``inf`` if none), 1 if the contact is on the circular
@@ -544,7 +639,7 @@ class _Block:
         c0 = dx * dx + dy * dy - r * r
         c1 = -2.0 * (dx * wx + dy * wy)
         c2 = wx * wx + wy * wy - r
-        rts = _quartic_roots(c0, c1, c2, np.zeros(q), self.tmax[rows])
+        rts = _quartic_roots(c0, c1, c2, np.zeros(q), self.tmax[rows] * (1.0 + 1e-9))
         s = np.where(np.isnan(rts), 0.0, rts)
         relx = -dx[:, None] + wx[:, None] * s
         rely = -dy[:, None] + wy[:, None] * s
@@ -557,7 +652,7 @@ class _Block:
         ar = np.arange(q)
         t_circ = s_circ[ar, j]
         thp_circ = np.arctan2(rely[ar, j], relx[ar, j])
-        t_sat, thp_sat = self._sat_contact(rows, uex, uey, skip, below, approx)
+        t_sat, thp_sat = self._sat_contact(rows, uex, uey, skip, below)
         sat_first = t_sat < t_circ
         t = np.where(sat_first, t_sat, t_circ)
         case = np.where(sat_first, 2, 1)
@@ -571,7 +666,7 @@ class _Block:
         w2 = wx * wx + wy * wy
         return (ox * wy - oy * wx) / np.sqrt(w2), -(ox * wx + oy * wy) / w2, tcap
 
-    def _sat_contact(self, rows, uex, uey, skip=None, below=None, approx=False):
+    def _sat_contact(self, rows, uex, uey, skip=None, below=None):
         """First meeting of each evader line with a saturated trajectory (inf if none).
 
         The relative motion ``O + (p - e u_E) s`` passes through 0 (a meeting at time
@@ -590,8 +685,13 @@ class _Block:
             return best_t, best_th
         qi = np.repeat(np.arange(q), counts)
         ci = np.repeat(starts - np.cumsum(counts) + counts, counts) + np.arange(total)
-        ox, oy = self.s_o[0][ci], self.s_o[1][ci]
-        px, py = self.s_p[0][ci], self.s_p[1][ci]
+        if self.uniform and total == self.n and np.array_equal(ci, np.arange(self.n)):
+            # One component per state in state order: no gather needed.
+            ox, oy = self.s_o
+            px, py = self.s_p
+        else:
+            ox, oy = self.s_o[0][ci], self.s_o[1][ci]
+            px, py = self.s_p[0][ci], self.s_p[1][ci]
         wx, wy = px - e * uex[qi, None], py - e * uey[qi, None]
         w2 = wx * wx + wy * wy
         chi = (ox * wy - oy * wx) / np.sqrt(w2)
@@ -618,10 +718,12 @@ class _Block:
             lam = np.where(fa != fb, fa / (fa - fb), 0.0)
         lam = np.clip(np.nan_to_num(lam), 0.0, 1.0)
         s_est = sv[ir, ic] + lam * (sv[ir, icn] - sv[ir, ic])
-        t_est = tcap[ir, ic] + lam * (tcap[ir, icn] - tcap[ir, ic])
         th_est = a + lam * (b - a)
         qq = qi[ir]
-        keep = s_est > 0.0
+        # A meeting counts only after the cap time (s >= t_θ): brackets clearly before it at
+        # both ends are dropped.
+        before = (sv[ir, ic] < 0.9 * tcap[ir, ic]) & (sv[ir, icn] < 0.9 * tcap[ir, icn])
+        keep = (s_est > 0.0) & ~before
         if skip is not None:
             sk_thp, sk_tau = skip[0][qq], skip[1][qq]
             near = (np.abs(_wrap(th_est - sk_thp)) <= (b - a) + 1e-12) & (
@@ -643,10 +745,11 @@ class _Block:
             b[sel],
             fa[sel],
             fb[sel],
-            n_iter=3 if approx else 100,
+            n_iter=60,
+            xtol=1e-13,
         )
         _, s_r, tcap_r = self._cross(rr, root, ex, ey)
-        ok = (s_r > 0.0) & (s_r >= tcap_r * (1.0 - (1e-3 if approx else 1e-12)))
+        ok = (s_r > 0.0) & (s_r >= tcap_r * (1.0 - 1e-12))
         s_r = np.where(ok, s_r, np.inf)
         np.minimum.at(best_t, qq, s_r)
         hit = ok & (s_r == best_t[qq])
@@ -654,30 +757,75 @@ class _Block:
         return best_t, best_th
 
 
+class _UniformBlock(_Block):
+    """The saturated part of Z sampled on one uniform grid of thrust headings per state.
+
+    The cheap first tier: the grid is a single periodic "component". It is only trusted
+    (``suspect`` False) when the valid samples of the larger root form at most one run and the
+    support function has no local minimum that dips to zero between samples (a component
+    narrower than the grid).
+    """
+
+    uniform = True
+
+    def __init__(self, d, v, e, r):
+        self.dx, self.dy = d[:, 0].copy(), d[:, 1].copy()
+        self.vx, self.vy = v[:, 0].copy(), v[:, 1].copy()
+        self.e, self.r = e, r
+        n = self.n = len(d)
+        self.tmax = 1.0 + np.minimum(np.hypot(self.vx, self.vy), 1.0)
+        k = _N_UNIFORM
+        step = _TWO_PI / k
+        th = -np.pi + step * (np.arange(k) + 0.5)
+        self.c_row = np.arange(n)
+        self.c_per = np.ones(n, bool)
+        self.c_lo = np.full(n, th[0])
+        self.c_hi = self.c_lo + _TWO_PI
+        self.s_th = np.broadcast_to(th, (n, k))
+        self.s_phi = np.broadcast_to(th - th[0], (n, k))
+        g = _sat_terms(
+            self.dx[:, None],
+            self.dy[:, None],
+            self.vx[:, None],
+            self.vy[:, None],
+            np.cos(th)[None, :],
+            np.sin(th)[None, :],
+        )
+        ox, oy, px, py, tcap = g
+        hi_t, lo_t, ok_hi, ok_lo, _ = _sat_roots(ox, oy, px, py, tcap, e)
+        self.s_o, self.s_p, self.s_tcap = (ox, oy), (px, py), tcap
+        self.s_tau, self.s_ok = (hi_t, lo_t), (ok_hi, ok_lo)
+        self.s_the = (None, None)  # not needed by the first tier
+        # Trust checks. Support g = Q(max(τ*, t_θ)) <= 0 exactly where the larger root is valid.
+        a2 = 1.0 - e * e
+        b = ox * px + oy * py
+        c = ox * ox + oy * oy
+        tt = np.maximum(-b / a2, tcap)
+        sup = (a2 * tt + 2.0 * b) * tt + c
+        dip = (sup > 0.0) & (sup <= np.roll(sup, 1, axis=1)) & (sup <= np.roll(sup, -1, axis=1))
+        hr, hk = np.nonzero(dip)
+        hidden = np.zeros(n, bool)
+        if len(hr):
+            x = _refine_extremum(
+                lambda z: self.support(hr[:, None], z),
+                th[hk] - step,
+                th[hk] + step,
+                np.zeros(len(hr), bool),
+                n_first=3,
+                n_polish=2,
+            )
+            hidden[hr[self.support(hr, x) <= 0.0]] = True
+        # Runs of valid larger roots (a run starts at a valid sample after an invalid one). The
+        # highest point of Z_s is on the larger root; with one run, its refined maximum is it
+        # (the refinement reports failure when the best sample ends the run).
+        start = ok_hi & ~np.roll(ok_hi, 1, axis=1)
+        spare = 1.0 - (self.vx**2 + self.vy**2)
+        self.suspect = hidden | (start.sum(axis=1) > 1) | (spare < _NEAR_CAP)
+
+
 # --------------------------------------------------------------------------------------------
 # Refinement helpers
 # --------------------------------------------------------------------------------------------
-
-
-def _golden(fun, lo, hi, maximize, n_iter=_GOLDEN_ITERS):
-    """Vectorised golden-section search of ``fun(x)`` on ``[lo, hi]`` (max where ``maximize``)."""
-    sgn = np.where(maximize, 1.0, -1.0)
-    a, b = lo.copy(), hi.copy()
-    c = b - _GOLD * (b - a)
-    d = a + _GOLD * (b - a)
-    fc, fd = sgn * fun(c), sgn * fun(d)
-    for _ in range(n_iter):
-        left = fc > fd  # the maximum is in [a, d]
-        a, b = np.where(left, a, c), np.where(left, d, b)
-        new = np.where(left, b - _GOLD * (b - a), a + _GOLD * (b - a))
-        fn = sgn * fun(new)
-        c, d, fc, fd = (
-            np.where(left, new, d),
-            np.where(left, c, new),
-            np.where(left, fn, fd),
-            np.where(left, fc, fn),
-        )
-    return 0.5 * (a + b)
 
 
 def _refine_extremum(fun, lo, hi, maximize, n_first=5, n_polish=4):
@@ -732,40 +880,40 @@ def _illinois(fun, args, a, b, fa=None, fb=None, n_iter=100, xtol=1e-15):
     fb = fun(b, *args) if fb is None else np.array(fb, dtype=np.float64)
     x = np.where(fb == 0.0, b, a)
     side = np.zeros(a.shape)
-    live = np.nonzero((fa != 0.0) & (fb != 0.0))[0]
-    for _ in range(n_iter):
+
+    def step(x, a, b, fa, fb, side, args):
+        with np.errstate(all="ignore"):
+            m = b - fb * (b - a) / (fb - fa)
+        lo_, hi_ = np.minimum(a, b), np.maximum(a, b)
+        m = np.where((m > lo_) & (m < hi_), m, 0.5 * (a + b))
+        fm = fun(m, *args)
+        left = np.signbit(fm) == np.signbit(fa)
+        a2 = np.where(left, m, a)
+        fa2 = np.where(left, fm, np.where(side < 0, 0.5 * fa, fa))
+        b2 = np.where(left, b, m)
+        fb2 = np.where(left, np.where(side > 0, 0.5 * fb, fb), fm)
+        tol = xtol * (1.0 + np.abs(m))
+        done = (fm == 0.0) | (np.abs(b2 - a2) <= tol) | (np.abs(m - x) <= tol)
+        return m, a2, b2, fa2, fb2, np.where(left, 1.0, -1.0), done
+
+    start = (fa != 0.0) & (fb != 0.0)
+    live = np.nonzero(start)[0]
+    # A few full-width steps when most rows are live (no gathers), then the stragglers alone.
+    n_full = min(5, n_iter) if len(live) == len(a) else 0
+    done = ~start
+    for _ in range(n_full):
+        x, a, b, fa, fb, side, done = step(x, a, b, fa, fb, side, args)
+    if n_full:
+        live = np.nonzero(~done)[0]
+    for _ in range(n_iter - n_full):
         if len(live) == 0:
             break
-        al, bl, fal, fbl = a[live], b[live], fa[live], fb[live]
-        with np.errstate(all="ignore"):
-            m = bl - fbl * (bl - al) / (fbl - fal)
-        lo_, hi_ = np.minimum(al, bl), np.maximum(al, bl)
-        m = np.where((m > lo_) & (m < hi_), m, 0.5 * (al + bl))
-        fm = fun(m, *(z[live] for z in args))
-        left = np.signbit(fm) == np.signbit(fal)
-        sl = side[live]
-        a[live] = np.where(left, m, al)
-        fa[live] = np.where(left, fm, np.where(sl < 0, 0.5 * fal, fal))
-        b[live] = np.where(left, bl, m)
-        fb[live] = np.where(left, np.where(sl > 0, 0.5 * fbl, fbl), fm)
-        side[live] = np.where(left, 1.0, -1.0)
-        tol = xtol * (1.0 + np.abs(m))
-        done = (fm == 0.0) | (np.abs(b[live] - a[live]) <= tol) | (np.abs(m - x[live]) <= tol)
-        x[live] = m
-        live = live[~done]
+        out = step(
+            x[live], a[live], b[live], fa[live], fb[live], side[live], [z[live] for z in args]
+        )
+        x[live], a[live], b[live], fa[live], fb[live], side[live] = out[:6]
+        live = live[~out[6]]
     return x
-
-
-def _bisect_valid(valid_at, a, b, n_iter=44):
-    """Last valid point between ``a`` (valid) and ``b`` (invalid) of a predicate, by bisection."""
-    a = a.copy()
-    b = b.copy()
-    for _ in range(n_iter):
-        m = 0.5 * (a + b)
-        ok = valid_at(m)
-        a = np.where(ok, m, a)
-        b = np.where(ok, b, m)
-    return a
 
 
 # --------------------------------------------------------------------------------------------
@@ -805,6 +953,37 @@ class _Seqs:
         the, ok = self.blk.arc_at(rows, x, br)
         return x, the, ok, x
 
+    def margin(self, i, phi, br):
+        """Continuous validity margin (``>= 0`` where valid) at sequence ``i``, parameter φ."""
+        x = self.param(i, phi)
+        if self.kind == "sat":
+            return self.blk.sat_margin(self.state[i], x, br.astype(np.int64))
+        return self.blk.arc_margin(self.state[i], x, br)
+
+    def boundary(self, i, br, a, b):
+        """End of validity between ``a`` (valid) and ``b`` (invalid), by Illinois on the margin;
+        the returned point is on the valid side (``a`` where there is no sign change)."""
+        fa = self.margin(i, a, br)
+        fb = self.margin(i, b, br)
+        change = (fa >= 0.0) & (fb < 0.0)
+        x = a.copy()
+        k = np.nonzero(change)[0]
+        if len(k):
+            root = _illinois(
+                lambda z, ik, bk: self.margin(ik, z, bk),
+                (i[k], br[k]),
+                a[k],
+                b[k],
+                fa[k],
+                fb[k],
+                n_iter=40,
+                xtol=1e-13,
+            )
+            ok = self.margin(i[k], root, br[k]) >= 0.0
+            # Step back to the valid side if the root landed just past the boundary.
+            x[k] = np.where(ok, root, a[k] + (root - a[k]) * (1.0 - 1e-9))
+        return x
+
     def neighbours(self, i, j, step):
         jn = (j + step) % self.phi.shape[1]
         return jn, self.br[i, jn] == self.br[i, j]
@@ -826,21 +1005,41 @@ def _sat_sequences(blk, rows_mask=None):
         zeros = np.zeros(phi.shape)
         out.append(
             _Seqs(
-                blk, "sat", blk.c_row[op], blk.c_lo[op], blk.c_hi[op], blk.c_per[op],
-                _loop(phi, phi), _loop(zeros, zeros + 1.0),
+                blk,
+                "sat",
+                blk.c_row[op],
+                blk.c_lo[op],
+                blk.c_hi[op],
+                blk.c_per[op],
+                _loop(phi, phi),
+                _loop(zeros, zeros + 1.0),
                 _loop(blk.s_tau[0][op], blk.s_tau[1][op]),
                 _loop(blk.s_the[0][op], blk.s_the[1][op]),
                 _loop(blk.s_ok[0][op], blk.s_ok[1][op]),
             )
         )
     pe = np.nonzero(sel & blk.c_per)[0]
+    whole = len(pe) == len(blk.c_row) and blk.uniform
     for b in (0, 1) if len(pe) else ():
-        phi = blk.s_phi[pe]
+
+        def take(z, whole=whole, pe=pe):
+            return z if whole else z[pe]
+
+        phi = take(blk.s_phi)
+        the = None if blk.s_the[b] is None else take(blk.s_the[b])
         out.append(
             _Seqs(
-                blk, "sat", blk.c_row[pe], blk.c_lo[pe], blk.c_hi[pe], blk.c_per[pe], phi,
-                np.full(phi.shape, float(b)), blk.s_tau[b][pe], blk.s_the[b][pe],
-                blk.s_ok[b][pe],
+                blk,
+                "sat",
+                take(blk.c_row),
+                take(blk.c_lo),
+                take(blk.c_hi),
+                take(blk.c_per),
+                phi,
+                np.full(phi.shape, float(b)),
+                take(blk.s_tau[b]),
+                the,
+                take(blk.s_ok[b]),
             )
         )
     return out
@@ -879,8 +1078,17 @@ def _arc_sequences(blk, sub):
     ones = np.ones(taus.shape)
     return [
         _Seqs(
-            blk, "arc", rows, a_t, b_t, np.zeros(len(rows), bool), _loop(phi, phi),
-            _loop(ones, -ones), _loop(taus, taus), _loop(the_p, the_m), _loop(ok_p, ok_m),
+            blk,
+            "arc",
+            rows,
+            a_t,
+            b_t,
+            np.zeros(len(rows), bool),
+            _loop(phi, phi),
+            _loop(ones, -ones),
+            _loop(taus, taus),
+            _loop(the_p, the_m),
+            _loop(ok_p, ok_m),
         )
     ]
 
@@ -995,26 +1203,23 @@ def _top_fast(blk):
     """
     n = blk.n
     ar = np.arange(n)
-    tv = np.where(blk.tan_ok, blk.tan_t, -np.inf)
-    jt = np.argmax(tv, axis=1)
-    top_val = tv[ar, jt]
-    top_the = blk.tan_the[ar, jt]
-    top_thp = blk.tan_thp[ar, jt]
-    top_case = np.ones(n, dtype=np.int64)
+    top_val = np.full(n, -np.inf)
+    top_the = np.zeros(n)
+    top_thp = np.zeros(n)
+    top_case = np.full(n, 2, dtype=np.int64)
     exact = np.ones(n, dtype=bool)
     seqs = _sat_sequences(blk)
     # Best sample of each sequence, then of each state.
     best = np.full(n, -np.inf)
     picks = []
-    for g, seq in enumerate(seqs):
+    for seq in seqs:
         tau = np.where(seq.ok, seq.tau, -np.inf)
         j = np.argmax(tau, axis=1)
         i = np.arange(len(j))
         val = tau[i, j]
         np.maximum.at(best, seq.state, val)
         picks.append((i, j, val))
-    for g, seq in enumerate(seqs):
-        i, j, val = picks[g]
+    for seq, (i, j, val) in zip(seqs, picks, strict=True):
         win = np.isfinite(val) & (val == best[seq.state]) & (val > top_val[seq.state])
         i, j = i[win], j[win]
         if len(i) == 0:
@@ -1027,11 +1232,13 @@ def _top_fast(blk):
         f0, f1, f2 = seq.tau[i, jm], seq.tau[i, j], seq.tau[i, jp]
         interior = same_m & same_p & seq.ok[i, jm] & seq.ok[i, jp] & (x0 != x1) & (x2 != x1)
         tol = 1e-12 * (1.0 + np.abs(f1))
-        plateau = (np.abs(f0 - f1) <= tol) | (np.abs(f2 - f1) <= tol)
+        # Two equal neighbours: a flat stretch (a pursuer on its cap coasting for a range of
+        # headings). One tie (a symmetric pair around the maximum) is fine for the parabola.
+        plateau = (np.abs(f0 - f1) <= tol) & (np.abs(f2 - f1) <= tol)
         ok_here = interior & ~plateau
         ii, bb = i[:, None], br[:, None]
 
-        def fun(x, ii=ii, bb=bb):
+        def fun(x, ii=ii, bb=bb, seq=seq):
             tau, _, ok, _ = seq.evaluate(ii, x, bb)
             return np.where(ok, tau, -np.inf)
 
@@ -1057,25 +1264,75 @@ def _top_fast(blk):
         stationary = (fc[:, 1] >= fc[:, 0] - 1e-13 * np.abs(fc[:, 1])) & (
             fc[:, 1] >= fc[:, 2] - 1e-13 * np.abs(fc[:, 1])
         )
+        # A best sample that ends its run (the next sample is invalid): the maximum can lie
+        # between it and the end of validity; search from the other neighbour to that end and
+        # accept an interior, stationary maximum (one at the end continues into the circular
+        # arc, where the tangency roots take over).
+        # A lone valid sample (a component narrower than two grid steps) is searched between
+        # both ends of validity.
+        valid_m = same_m & seq.ok[i, jm]
+        valid_p = same_p & seq.ok[i, jp]
+        run_end = (valid_m ^ valid_p) | (~valid_m & ~valid_p & same_m & same_p)
+        if np.any(run_end):
+            k = np.nonzero(run_end)[0]
+            ik, bk = i[k], br[k]
+
+            def side(valid, same, xn, x1=x1[k], ik=ik, bk=bk, seq=seq):
+                towards = np.where(same, xn, x1)
+                return np.where(valid, xn, seq.boundary(ik, bk, x1, towards))
+
+            end_m = side(valid_m[k], same_m[k], x0[k])
+            end_p = side(valid_p[k], same_p[k], x2[k])
+            end = np.where(valid_m[k], end_p, end_m)
+            lo_k, hi_k = np.minimum(end_m, end_p), np.maximum(end_m, end_p)
+
+            def fun_k(x, ik=ik, bk=bk, seq=seq):
+                tau, _, ok, _ = seq.evaluate(ik[:, None], x, bk[:, None])
+                return np.where(ok, tau, -np.inf)
+
+            xk = _refine_extremum(fun_k, lo_k, hi_k, np.ones(len(k), bool), n_first=9)
+            dxk = 1e-6 * (hi_k - lo_k)
+            fk = fun_k(np.stack([xk - dxk, xk, xk + dxk], axis=1))
+            stat_k = (fk[:, 1] >= fk[:, 0] - 1e-13 * np.abs(fk[:, 1])) & (
+                fk[:, 1] >= fk[:, 2] - 1e-13 * np.abs(fk[:, 1])
+            )
+            lone = ~valid_m[k] & ~valid_p[k]
+            interior_k = np.where(
+                lone,
+                (xk - lo_k > 1e-6 * (hi_k - lo_k)) & (hi_k - xk > 1e-6 * (hi_k - lo_k)),
+                np.abs(xk - end) > 1e-6 * (hi_k - lo_k),
+            )
+            xv[k] = xk
+            stationary[k] = stat_k & interior_k
+            ok_here[k] = True
         tau_r, the_r, ok_r, x_r = seq.evaluate(i, xv, br)
         good = ok_here & ok_r & stationary & (tau_r >= f1)
         val = np.where(good, tau_r, f1)
         upd = val > top_val[st]
         st_u = st[upd]
         top_val[st_u] = val[upd]
-        top_the[st_u] = np.where(good, the_r, seq.the[i, j])[upd]
+        the_s = seq.evaluate(i, x1, br)[1] if seq.the is None else seq.the[i, j]
+        top_the[st_u] = np.where(good, the_r, the_s)[upd]
         top_thp[st_u] = np.where(good, x_r, seq.param(i, seq.phi[i, j]))[upd]
-        top_case[st_u] = 2
         exact[st_u] = good[upd]
+    # Tangency roots (eq. (queq) and the external one) lie at τ <= t_max: needed only where the
+    # saturated maximum is below that.
+    need = np.nonzero(~(top_val > blk.tmax * (1.0 + 1e-9)))[0]
+    blk.tangency_for(need)
+    tv = np.where(blk.tan_ok, blk.tan_t, -np.inf)
+    jt = np.argmax(tv, axis=1)
+    tan_val = tv[ar, jt]
+    use = tan_val >= top_val
+    top_val = np.where(use, tan_val, top_val)
+    top_the = np.where(use, blk.tan_the[ar, jt], top_the)
+    top_thp = np.where(use, blk.tan_thp[ar, jt], top_thp)
+    top_case = np.where(use, 1, top_case)
+    exact = np.where(use, True, exact)
     return top_val, top_the, _wrap(top_thp), top_case, exact
 
 
-def _solve_block(d, v, e, r):
-    """Fast path for a block: value (scaled), θE*, θP*, case, and which rows are certified.
-
-    ``d = xP - xE`` and ``v`` in scaled units. Uncertified rows are left to ``_full_search``.
-    """
-    blk = _Block(d, v, e, r)
+def _certify(blk):
+    """Top of Z and its certificate for a block: value (scaled), θE*, θP*, case, certified."""
     n = blk.n
     rows_all = np.arange(n)
     top_val, top_the, top_thp, top_case, exact = _top_fast(blk)
@@ -1084,19 +1341,27 @@ def _solve_block(d, v, e, r):
     skip = (top_thp, np.where(top_case == 2, top_val, -1.0))
     t_c, case_c, thp_c = blk.first_contact(rows_all, top_the, skip=skip, below=top_val)
     t_c = np.where(top_case == 2, np.minimum(t_c, top_val), t_c)
-    cert = (
-        exact
-        & np.isfinite(top_val)
-        & (np.abs(t_c - top_val) <= _CERT_TOL * top_val + 1e-14)
-    )
+    cert = exact & np.isfinite(top_val) & (np.abs(t_c - top_val) <= _CERT_TOL * top_val + 1e-14)
     value = np.where(cert, top_val, -np.inf)
     thp_out = np.where(top_case == 2, top_thp, thp_c)
     case_out = np.where(top_case == 2, 2, case_c)
     return value, top_the, thp_out, case_out, cert
 
 
+def _solve_uniform(d, v, e, r):
+    """First tier: the uniform heading grid (see ``_UniformBlock``)."""
+    blk = _UniformBlock(d, v, e, r)
+    value, the, thp, case, cert = _certify(blk)
+    return value, the, thp, case, cert & ~blk.suspect
+
+
+def _solve_block(d, v, e, r):
+    """Second tier: component-adaptive sampling of the saturated part (see ``_Block``)."""
+    return _certify(_Block(d, v, e, r, tangency=False))
+
+
 def _solve_full(d, v, e, r):
-    """Full search for a block of states (those the fast path could not certify)."""
+    """Third tier: the full search (see ``_full_search``)."""
     blk = _Block(d, v, e, r)
     return _full_search(blk, np.arange(blk.n))
 
@@ -1128,7 +1393,6 @@ def _full_search(blk, todo):
         i, j, is_max = _discrete_extrema(seq, tau, seq.ok)
         i, j = i[is_max], j[is_max]
         if len(i):
-            add(seq.state[i], seq.the[i, j])
             for rows, _, the, ok, _ in _refine_segments(seq, i, j, "tau", True):
                 add(rows, the, ok)
     seqs = seqs + _arc_sequences(blk, todo)
@@ -1137,58 +1401,51 @@ def _full_search(blk, todo):
         the_u = np.unwrap(seq.the, axis=1)
         i, j, is_max = _discrete_extrema(seq, the_u, seq.ok)
         if len(i):
-            add_fold(seq.state[i], seq.the[i, j])
             for rows, _, the, ok, _ in _refine_segments(seq, i, j, "the", is_max):
                 add_fold(rows, the, ok)
         # Run ends: the last valid sample before an invalid one. The extremum can sit on
-        # either side of it: refine the segment towards the valid neighbour and the one up to
-        # the exact end of validity (bisection), both ways.
+        # either side of it: one bracket from the valid neighbour to the exact end of validity
+        # (bisection), searched both ways, and the exact end itself.
         for step in (-1, 1):
             nb_ok = np.roll(seq.ok, -step, axis=1)
             i, j = np.nonzero(seq.ok & ~nb_ok)
             if len(i) == 0:
                 continue
             rows = seq.state[i]
-            add_fold(rows, seq.the[i, j])
             br = seq.br[i, j]
             ref = seq.the[i, j]
             here = seq.phi[i, j]
-            spans = []
             jn, same = seq.neighbours(i, j, step)
 
-            def valid_at(x, i=i, br=br):
-                return seq.evaluate(i, x, br)[2]
-
-            end = _bisect_valid(valid_at, here, np.where(same, seq.phi[i, jn], here))
+            end = seq.boundary(i, br, here, np.where(same, seq.phi[i, jn], here))
             end = np.where(same, end, here)
             _, the_e, ok_e, _ = seq.evaluate(i, end, br)
             add_fold(rows, the_e, ok_e)
-            spans.append(end)
             jb, same_b = seq.neighbours(i, j, -step)
-            spans.append(np.where(same_b & seq.ok[i, jb], seq.phi[i, jb], here))
+            back = np.where(same_b & seq.ok[i, jb], seq.phi[i, jb], here)
+            lo, hi = np.minimum(back, end), np.maximum(back, end)
             ii, bb = i[:, None], br[:, None]
 
-            def fun(x, ii=ii, bb=bb, ref=ref):
+            def fun(x, ii=ii, bb=bb, ref=ref, seq=seq):
                 _, the_, ok_, _ = seq.evaluate(ii, x, bb)
                 return np.where(ok_, _wrap(the_ - ref[:, None]), np.nan)
 
-            for other in spans:
-                lo, hi = np.minimum(here, other), np.maximum(here, other)
-                for mx in (True, False):
-                    x = _refine_extremum(fun, lo, hi, np.full(len(i), mx))
-                    _, the_x, ok_x, _ = seq.evaluate(i, x, br)
-                    add_fold(rows, the_x, ok_x)
+            for mx in (True, False):
+                x = _refine_extremum(fun, lo, hi, np.full(len(i), mx), n_first=9)
+                _, the_x, ok_x, _ = seq.evaluate(i, x, br)
+                add_fold(rows, the_x, ok_x)
     q_rows = np.concatenate(q_rows)
     q_the = _wrap(np.concatenate(q_the))
-    # Pass 1: interpolated estimates; pass 2: exact values for the headings that may win.
-    t_est, _, _ = blk.first_contact(q_rows, q_the, approx=True)
-    best_est = np.full(blk.n, -np.inf)
-    finite = np.isfinite(t_est)
-    np.maximum.at(best_est, q_rows[finite], t_est[finite])
-    keep = ~finite | (t_est >= best_est[q_rows] * (1.0 - 2e-2))
-    t_est = np.where(finite, t_est, np.inf)
-    q_rows, q_the, t_est = q_rows[keep], q_the[keep], t_est[keep]
-    t, case, thp = blk.first_contact(q_rows, q_the, below=t_est)
+    # Drop duplicates (both sides of a refinement often converge on the same point).
+    order = np.lexsort((q_the, q_rows))
+    q_rows, q_the = q_rows[order], q_the[order]
+    dup = np.zeros(len(q_rows), bool)
+    dup[1:] = (q_rows[1:] == q_rows[:-1]) & (np.abs(q_the[1:] - q_the[:-1]) <= 1e-13)
+    q_rows, q_the = q_rows[~dup], q_the[~dup]
+    t, case, thp = blk.first_contact(q_rows, q_the)
+    # Every line is caught eventually: a line with no contact found is a numerical miss (it
+    # happens at distances near rounding level), not a candidate.
+    t = np.where(np.isfinite(t), t, -np.inf)
     best = np.full(blk.n, -np.inf)
     np.maximum.at(best, q_rows, t)
     win = np.nonzero(t == best[q_rows])[0]
@@ -1236,7 +1493,10 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
     length = vm * vm / a
     tscale = vm / a
     e = params.evader_max_speed / vm
-    r = params.capture_radius / length
+    # Point capture (see the module docstring, "Capture radius"): the radius only decides the
+    # states that are captured already.
+    r_now = params.capture_radius / length
+    r = 0.0
     d = (batch[:, 0:2] - batch[:, 4:6]) / length
     v = batch[:, 2:4] / vm
     n = len(batch)
@@ -1245,22 +1505,39 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
     thp = np.zeros(n)
     case = np.ones(n, dtype=np.int64)
     dist = np.hypot(d[:, 0], d[:, 1])
-    caught = dist <= r
+    caught = dist <= r_now
     away = np.arctan2(-d[:, 1], -d[:, 0])
     the[caught] = away[caught]
     thp[caught] = away[caught]
     live = np.nonzero(~caught)[0]
-    todo = []
-    for start in range(0, len(live), _CHUNK):
-        idx = live[start : start + _CHUNK]
-        vv, th_e, th_p, cs, cert = _solve_block(d[idx], v[idx], e, r)
-        value_[idx], the[idx], thp[idx], case[idx] = vv, th_e, th_p, cs
-        todo.append(idx[~cert])
-    todo = np.concatenate(todo) if todo else np.zeros(0, dtype=np.int64)
-    for start in range(0, len(todo), _CHUNK_FULL):
-        idx = todo[start : start + _CHUNK_FULL]
-        vv, th_e, th_p, cs = _solve_full(d[idx], v[idx], e, r)
-        value_[idx], the[idx], thp[idx], case[idx] = vv, th_e, th_p, cs
+    # Three tiers, each on the rows the previous one could not certify; blocks of a large
+    # batch run on two threads (NumPy releases the GIL inside its array loops).
+    tiers = (
+        (_solve_uniform, _CHUNK, True),
+        (_solve_block, _CHUNK, True),
+        (_solve_full, _CHUNK_FULL, False),
+    )
+    for tier, chunk, certifies in tiers:
+        blocks = [live[i : i + chunk] for i in range(0, len(live), chunk)]
+        if not blocks:
+            break
+
+        def run(idx, tier=tier):
+            # Infinite and NaN placeholders (invalid samples) are part of the arithmetic.
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                return tier(d[idx], v[idx], e, r)
+
+        if len(blocks) > 1 and _THREADS > 1:
+            with ThreadPoolExecutor(_THREADS) as pool:
+                results = list(pool.map(run, blocks))
+        else:
+            results = [run(idx) for idx in blocks]
+        todo = []
+        for idx, res in zip(blocks, results, strict=True):
+            value_[idx], the[idx], thp[idx], case[idx] = res[:4]
+            if certifies:
+                todo.append(idx[~res[4]])
+        live = np.concatenate(todo) if todo else np.zeros(0, dtype=np.int64)
     t_out = value_ * tscale
     point = batch[:, 4:6] + params.evader_max_speed * t_out[:, None] * np.stack(
         [np.cos(the), np.sin(the)], axis=1
@@ -1275,6 +1552,38 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
 def value(states: npt.ArrayLike, params: GameParams) -> float | FloatArray:
     """The game value V(x) (= ``solve(states, params).capture_time``)."""
     return solve(states, params).capture_time
+
+
+def intercept_time(
+    states: npt.ArrayLike, headings: npt.ArrayLike, params: GameParams
+) -> float | FloatArray:
+    """``T(θE)``: the pursuer's minimum intercept time against a straight-line evader.
+
+    The first time the evader running at full speed along ``headings`` lies in the pursuer's
+    bang-coast region (the quantity whose supremum over headings is V). Point capture; zero where
+    the agents are within the capture radius already.
+
+    Args:
+        states: ``(6,)`` or ``(N, 6)`` states.
+        headings: evader headings (rad), broadcastable with the batch.
+        params: the game's bounds.
+
+    Returns:
+        Seconds, float for a single state and heading, else ``(N,)``.
+    """
+    batch, single = _as_states(states)
+    th = np.broadcast_to(np.asarray(headings, dtype=np.float64), (len(batch),)).copy()
+    a = params.pursuer_max_accel
+    vm = params.pursuer_max_speed
+    length = vm * vm / a
+    d = (batch[:, 0:2] - batch[:, 4:6]) / length
+    v = batch[:, 2:4] / vm
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        blk = _Block(d, v, params.evader_max_speed / vm, 0.0, tangency=False)
+        t, _, _ = blk.first_contact(np.arange(len(batch)), th)
+    t = t * (vm / a)
+    t[np.hypot(*(batch[:, 0:2] - batch[:, 4:6]).T) <= params.capture_radius] = 0.0
+    return float(t[0]) if single and np.ndim(headings) == 0 else t
 
 
 def time_to_max_speed(
@@ -1325,9 +1634,76 @@ def pursuer_reachable_boundary(
     )
 
 
-def hji_residual(*args, **kwargs):  # placeholder, defined below
-    raise NotImplementedError
+def _nash_dynamics(states, params, sol):
+    """``f(x, u*, w*)`` under the Nash headings: thrust along θP* while the cap is ahead."""
+    x = np.asarray(states, dtype=np.float64).reshape(-1, 6)
+    thp = np.atleast_1d(sol.pursuer_heading)
+    the = np.atleast_1d(sol.evader_heading)
+    tcap = np.atleast_1d(time_to_max_speed(x[:, 2:4], thp, params))
+    # Full thrust until the cap (eq. (opst2): a* = ā while |v| < v̄), none on it.
+    thrust = np.where(tcap > 1e-12 * params.pursuer_max_speed / params.pursuer_max_accel, 1.0, 0.0)
+    f = np.empty_like(x)
+    f[:, 0:2] = x[:, 2:4]
+    f[:, 2] = params.pursuer_max_accel * thrust * np.cos(thp)
+    f[:, 3] = params.pursuer_max_accel * thrust * np.sin(thp)
+    f[:, 4] = params.evader_max_speed * np.cos(the)
+    f[:, 5] = params.evader_max_speed * np.sin(the)
+    return f
 
 
-def hamiltonian_gap(*args, **kwargs):  # placeholder, defined below
-    raise NotImplementedError
+def hji_residual(states: npt.ArrayLike, params: GameParams, h: float = 1e-5) -> FloatArray:
+    """Numerical HJI check along the Nash controls, eq. (hji): ``dV/dt + 1`` by central differences.
+
+    Args:
+        states: ``(6,)`` or ``(N, 6)`` states (keep the pursuer below its cap, so that the
+            backward step stays admissible).
+        params: the game's bounds.
+        h: time step of the central difference, seconds.
+
+    Returns:
+        ``(N,)``: ``(V(x + f h) - V(x - f h)) / (2 h) + 1`` with ``f = f(x, u*, w*)``; zero where
+        V decreases at unit rate along the equilibrium motion.
+    """
+    x = np.asarray(states, dtype=np.float64).reshape(-1, 6)
+    f = _nash_dynamics(x, params, solve(x, params))
+    both = solve(np.concatenate([x + h * f, x - h * f]), params).capture_time
+    n = len(x)
+    return (both[:n] - both[n:]) / (2.0 * h) + 1.0
+
+
+def hamiltonian_gap(
+    states: npt.ArrayLike, params: GameParams, h: float = 1e-6
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Min-max check of the Hamiltonian ``H(u, w) = ∇V·f(x, u, w) + 1`` at the Nash controls.
+
+    ``∇V`` is taken by central differences (step ``h`` in every state coordinate). With
+    ``H = V_xP·v_P + V_vP·u + V_xE·w + 1``, the pursuer's best thrust is ``-ā V_vP/|V_vP|`` and
+    the evader's best velocity ``v̄E V_xE/|V_xE|``.
+
+    Returns:
+        ``(hji, gap_pursuer, gap_evader)``, each ``(N,)``: ``H(u*, w*)`` (the HJI residual from
+        the gradient), ``H(u*, w*) - min_u H(u, w*)`` and ``max_w H(u*, w) - H(u*, w*)``; both
+        gaps are ``>= 0`` and vanish where u* minimises and w* maximises the Hamiltonian.
+        Where the pursuer coasts on its cap (``u* = 0``) the thrust gap is NaN (thrust there
+        only turns the velocity; the unconstrained minimum is not admissible).
+    """
+    x = np.asarray(states, dtype=np.float64).reshape(-1, 6)
+    n = len(x)
+    sol = solve(x, params)
+    f = _nash_dynamics(x, params, sol)
+    probes = [x]
+    for k in range(6):
+        dx = np.zeros(6)
+        dx[k] = h
+        probes += [x + dx, x - dx]
+    vals = solve(np.concatenate(probes[1:]), params).capture_time.reshape(12, n)
+    grad = np.stack([(vals[2 * k] - vals[2 * k + 1]) / (2.0 * h) for k in range(6)], axis=1)
+    hji = np.einsum("ij,ij->i", grad, f) + 1.0
+    g_vp = grad[:, 2:4]
+    g_xe = grad[:, 4:6]
+    a, ve = params.pursuer_max_accel, params.evader_max_speed
+    u_term = np.einsum("ij,ij->i", g_vp, f[:, 2:4])
+    coasting = np.hypot(f[:, 2], f[:, 3]) == 0.0
+    gap_p = np.where(coasting, np.nan, u_term + a * np.hypot(g_vp[:, 0], g_vp[:, 1]))
+    gap_e = ve * np.hypot(g_xe[:, 0], g_xe[:, 1]) - np.einsum("ij,ij->i", g_xe, f[:, 4:6])
+    return hji, gap_p, gap_e

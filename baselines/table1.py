@@ -6,7 +6,8 @@ Usage::
     python -m baselines.table1 --markdown            # the same, as a markdown table
     python -m baselines.table1 --figures docs/figures  # saves fig2/fig3/fig4 PNGs
 
-For each scenario the table gives the value ``V(x0)`` from :func:`baselines.nash.solve` and the
+For each scenario the table gives the value ``V(x0)`` (point capture) from
+:func:`baselines.nash.solve` and the
 closed-loop capture times measured in the parallel environment (``dt`` 0.01 and 0.001, a small
 capture radius, since point capture is unobservable in discrete time) of three pairings: Nash vs
 Nash, Nash pursuer vs pure evasion, pure pursuit vs Nash evader. The Nash side is run both as the
@@ -62,14 +63,15 @@ def table_rows(
     scenarios: Sequence[str] = ("I", "II"),
     dts: Sequence[float] = (0.01, 0.001),
     capture_radius: float = 0.01,
-    max_time: float = 30.0,
+    max_time: float = 12.0,
 ) -> list[Row]:
     """Run every pairing of Table I in the environment and return the measured rows."""
     rows = []
     for name in scenarios:
         scenario = SCENARIOS[name]
         params = _params(scenario, capture_radius)
-        value = float(solve(scenario.initial_state, params).capture_time)
+        # The solver computes point capture (it ignores capture_radius > 0): V(x0) as in the paper.
+        value = float(solve(scenario.initial_state, scenario.params).capture_time)
         for key, pursuer, evader in PAIRINGS:
             for mode in NASH_MODES:
                 for dt in dts:
@@ -224,14 +226,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--scenarios", nargs="+", default=["I", "II"], choices=sorted(SCENARIOS))
     parser.add_argument("--dt", nargs="+", type=float, default=[0.01, 0.001])
     parser.add_argument("--capture-radius", type=float, default=0.01)
-    parser.add_argument("--max-time", type=float, default=30.0)
+    parser.add_argument("--max-time", type=float, default=12.0)
     parser.add_argument("--markdown", action="store_true", help="print a markdown table")
     parser.add_argument("--figures", type=Path, default=None, help="save Figs. 2-4 here (PNG)")
     args = parser.parse_args(argv)
     rows = table_rows(args.scenarios, args.dt, args.capture_radius, args.max_time)
     print(
         f"Table I in the environment (capture radius {args.capture_radius:g}; "
-        f"V(x0) from baselines.nash.solve at that radius)"
+        f"V(x0) from baselines.nash.solve, point capture)"
     )
     print(format_table(rows, args.max_time, markdown=args.markdown))
     if args.figures is not None:

@@ -21,9 +21,11 @@ How a first hit is found, rigorously up to a polygon error that is then removed:
   exact near the boundary and a lower bound away from it.
 * ``g`` is Lipschitz in t with constant ``v̄P + v̄E`` (each curve point moves at the pursuer's speed,
   at most v̄P, the evader at v̄E). A depth-first branch and bound over [0, t_max] certifies an
-  interval [a, b] free of contact when ``(g(a) + g(b) - L (b - a)) / 2 > 0``, and splits it
-  otherwise; the first interval it cannot certify narrows to a bracket of the first contact, which
-  a safeguarded secant (Illinois) polishes to ~1e-13.
+  interval [a, b] free of contact when ``(g(a) + g(b) - L (b - a)) / 2 > 0``, or, for long
+  intervals near a graze, by a second-order bound (every boundary point accelerates at most
+  ā_P, so it stays within ā_P h²/8 of its chord: see ``_Oracle.interval_bound``), and splits it
+  otherwise; the first interval it cannot certify narrows to a bracket of the first contact,
+  which a safeguarded secant (Illinois) polishes to ~1e-13.
 * The supremum over θE: a uniform grid, then nested zooms around the best few grid points (the map
   θE -> T(θE) can jump at folds of the contact curve, where the supremum is a one-sided limit; the
   zoom converges to the jump).
@@ -152,6 +154,76 @@ class _Oracle:
             out[idx] = self._refine(rows[idx], e, t[idx], k[idx], orient[idx], inside[idx])
         return out
 
+    def interval_bound(self, rows, theta_e, ta, tb):
+        """Lower bound of ``distance - r`` over ``[ta, tb]`` (E outside the region at both ends).
+
+        Every boundary point X (a vertex or a point of a polygon edge) moves with acceleration at
+        most ā_P and E moves straight, so the relative position stays within ``ā_P h²/8`` of its
+        chord between ``ta`` and ``tb`` (h = tb - ta). The chords of an edge's points fill the
+        convex hull of the edge's two end positions at the two times, hence
+        ``distance >= min over edges of dist(0, hull) - ā_P h²/8 - eps``. The five edges nearest
+        to the origin are redone on a 32 times finer polygon (eps ~1000 times smaller).
+        """
+        st = self.states[rows]
+        h = tb - ta
+        coarse, eps = self._hull_bound(st, theta_e, ta, tb, self.theta[None, :], self.cap[rows])
+        k = np.argmin(coarse, axis=1)
+        sub = 32
+        off = (np.arange(5 * sub + 1) / sub - 2.0) * self.dtheta
+        th = self.theta[k][:, None] + off[None, :]
+        cap = _cap_time(st[:, 2:3], st[:, 3:4], np.cos(th), np.sin(th), self.a, self.vm)
+        fine, eps_f = self._hull_bound(st, theta_e, ta, tb, th, cap, closed=False)
+        window = (np.arange(coarse.shape[1])[None, :] - k[:, None]) % coarse.shape[1]
+        window = (window <= 2) | (window >= coarse.shape[1] - 2)
+        rest = np.where(window, np.inf, coarse - eps[:, None]).min(axis=1)
+        near = fine.min(axis=1) - eps_f
+        return np.minimum(rest, near) - self.a * h * h / 8.0 - 1e-15 - self.r
+
+    def _hull_bound(self, st, theta_e, ta, tb, th, cap, closed=True):
+        """Per-edge distance from 0 to the hull of its relative end positions at ta and tb, and
+        the polygon error (chord sagitta, doubled) of the sampled headings."""
+        pts = []
+        cos, sin = np.cos(th), np.sin(th)
+        for t in (ta, tb):
+            ex = st[:, 4] + self.ve * t * np.cos(theta_e)
+            ey = st[:, 5] + self.ve * t * np.sin(theta_e)
+            s = np.minimum(t[:, None], cap)
+            gain = self.a * s * (t[:, None] - 0.5 * s)
+            x = st[:, 0:1] + st[:, 2:3] * t[:, None] + gain * cos - ex[:, None]
+            y = st[:, 1:2] + st[:, 3:4] * t[:, None] + gain * sin - ey[:, None]
+            if closed:
+                xn, yn = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)
+            else:
+                x, xn, y, yn = x[:, :-1], x[:, 1:], y[:, :-1], y[:, 1:]
+            pts.append((x, y, xn, yn))
+        (x1, y1, x3, y3), (x2, y2, x4, y4) = pts
+        quad = [(x1, y1), (x2, y2), (x3, y3), (x4, y4)]
+        best = np.full(x1.shape, np.inf)
+        for i in range(4):
+            for j in range(i + 1, 4):
+                ax, ay = quad[i]
+                bx, by = quad[j]
+                dx, dy = bx - ax, by - ay
+                len2 = dx * dx + dy * dy
+                lam = np.clip(-(ax * dx + ay * dy) / np.maximum(len2, 1e-300), 0.0, 1.0)
+                qx, qy = ax + lam * dx, ay + lam * dy
+                best = np.minimum(best, qx * qx + qy * qy)
+        dist = np.sqrt(best)
+        # The origin inside one of the four triangles of the hull: distance 0.
+        for i, j, k in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)):
+            (ax, ay), (bx, by), (cx, cy) = quad[i], quad[j], quad[k]
+            c1 = ax * by - ay * bx
+            c2 = bx * cy - by * cx
+            c3 = cx * ay - cy * ax
+            inside = ((c1 >= 0) & (c2 >= 0) & (c3 >= 0)) | ((c1 <= 0) & (c2 <= 0) & (c3 <= 0))
+            dist = np.where(inside, 0.0, dist)
+        eps = np.zeros(len(st))
+        for x, y, xn, yn in pts:
+            dx, dy = xn - x, yn - y
+            sx, sy = dx[:, 1:] - dx[:, :-1], dy[:, 1:] - dy[:, :-1]
+            eps = np.maximum(eps, 2.0 * np.sqrt((sx * sx + sy * sy).max(axis=1)) / 8.0)
+        return dist, eps + 1e-15
+
     def _refine(self, rows, e, t, k, orient, inside_poly):
         """Exact signed distance - r near the curve, by nested local resampling of the heading."""
         st = self.states[rows][:, None, :]
@@ -266,6 +338,22 @@ def first_hit_times(oracle, rows, theta_e, t_max, n_grid=16, rel_width=1e-7):
         s = idx[split]
         if len(s) == 0:
             continue
+        # Long intervals near a graze: try the second-order (chord) bound before splitting.
+        b_t, b_g = st_t[s, top[s]], st_g[s, top[s]]
+        w = b_t - a_t[s]
+        long = (b_g > 0) & (a_g[s] > 0) & (w * lip > 4.0 * (a_g[s] + b_g))
+        if np.any(long):
+            li = s[long]
+            lb = oracle.interval_bound(rows[li], theta_e[li], a_t[li], b_t[long])
+            ok = lb > 0.0
+            if np.any(ok):
+                pop = li[ok]
+                a_t[pop], a_g[pop] = st_t[pop, top[pop]], st_g[pop, top[pop]]
+                top[pop] -= 1
+                active[pop[top[pop] < 0]] = False
+                s = np.setdiff1d(s, pop)
+                if len(s) == 0:
+                    continue
         m_t = 0.5 * (a_t[s] + st_t[s, top[s]])
         m_g = oracle.g(rows[s], theta_e[s], m_t)
         top[s] += 1
@@ -330,12 +418,15 @@ def brute_force_value(
     theta = np.linspace(-np.pi, np.pi, n_evader, endpoint=False)
     rows = np.repeat(np.arange(nb), n_evader)
     th = np.tile(theta, nb)
-    for _ in range(6):
-        times = first_hit_times(oracle, rows, th, t_max[rows]).reshape(nb, n_evader)
+    times = first_hit_times(oracle, rows, th, t_max[rows]).reshape(nb, n_evader)
+    for _ in range(8):
         missing = ~np.isfinite(times).all(axis=1)
         if not np.any(missing):
             break
+        # Double the horizon of the states with an evader not caught yet, and redo those.
         t_max[missing] *= 2.0
+        redo = np.nonzero(~np.isfinite(times.reshape(-1)))[0]
+        times.reshape(-1)[redo] = first_hit_times(oracle, rows[redo], th[redo], t_max[rows[redo]])
     else:
         raise RuntimeError("some evader was never caught")
     n_eval = np.full(nb, n_evader)

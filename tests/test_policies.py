@@ -68,7 +68,9 @@ def test_nash_actions_follow_the_solver_headings():
     states = _random_states(32, seed=1)
     sol = solve(states, PARAMS)
     evader = NashEvader(PARAMS).act(states)
-    np.testing.assert_allclose(np.arctan2(evader[:, 1], evader[:, 0]), sol.evader_heading, atol=1e-9)
+    np.testing.assert_allclose(
+        np.arctan2(evader[:, 1], evader[:, 0]), sol.evader_heading, atol=1e-9
+    )
     pursuer = NashPursuer(PARAMS).act(states)
     thrusting = np.linalg.norm(pursuer, axis=1) > 0
     # Re-planned: full thrust along theta_P*, except in case 2 once the plan is at the cap.

@@ -1,0 +1,455 @@
+"""Tests of ``baselines.nash``: the brute-force reference, the paper's numbers, invariances, the
+consistency of the equilibrium headings and the HJI equation (eq. (hji)).
+
+The reference (``tests/bruteforce.py``) implements the definition of the value (PAPER_NOTES item 3)
+with polygons and a rigorous branch and bound over time; it shares no code with the solver.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from baselines import nash
+from baselines.nash import (
+    NashSolution,
+    hamiltonian_gap,
+    hji_residual,
+    intercept_time,
+    pursuer_reachable_boundary,
+    solve,
+    time_to_max_speed,
+    value,
+)
+from pe_env.params import SCENARIOS, GameParams
+from tests.bruteforce import bang_coast_position, brute_force_value
+
+REL_TOL = 1e-5
+# Hypothesis examples per property (raise it for a longer search).
+EXAMPLES = int(os.environ.get("NASH_TEST_EXAMPLES", "60"))
+# The counterexample states of PAPER_NOTES items 3 and 5 (āP = 1, v̄P = 4, v̄E = 0.3).
+NOTES_PARAMS = GameParams(1.0, 4.0, 0.3, 0.0)
+ITEM3 = np.array([0.0, 0.0, -1.01629, -2.64502, -1.77054, -4.58288])
+ITEM5 = np.array([0.0, 0.0, 0.095, -3.11, 0.07, -3.225])
+
+
+def _velocity(rng, n, speed):
+    angle = rng.uniform(-np.pi, np.pi, n)
+    return np.stack([speed * np.cos(angle), speed * np.sin(angle)], axis=1), angle
+
+
+def make_states(kind: str, n: int, seed: int, params: GameParams) -> np.ndarray:
+    """Deterministic random states of one family (positions of P offset at random)."""
+    rng = np.random.default_rng(seed)
+    vm, ve = params.pursuer_max_speed, params.evader_max_speed
+    scale = vm * vm / params.pursuer_max_accel  # the natural length of the game
+    x = np.zeros((n, 6))
+    if kind == "broad":  # anywhere within a few natural lengths, any velocity
+        x[:, 2:4], _ = _velocity(rng, n, vm * np.sqrt(rng.uniform(0, 1, n)))
+        x[:, 4:6] = rng.uniform(-1.5, 1.5, (n, 2)) * scale
+    elif kind == "close":  # close range, high closing speed (pursuer near its cap, at E)
+        x[:, 2:4], ang = _velocity(rng, n, vm * rng.uniform(0.7, 1.0, n))
+        dist = rng.uniform(0.005, 0.25, n) * scale
+        off = ang + rng.normal(0, 0.4, n)
+        x[:, 4] = dist * np.cos(off)
+        x[:, 5] = dist * np.sin(off)
+    elif kind == "cap":  # pursuer exactly at its cap
+        x[:, 2:4], _ = _velocity(rng, n, np.full(n, vm))
+        x[:, 4:6] = rng.uniform(-0.75, 0.75, (n, 2)) * scale
+    elif kind == "behind":  # evader almost behind the pursuer
+        x[:, 2:4], ang = _velocity(rng, n, vm * rng.uniform(0.3, 1.0, n))
+        dist = rng.uniform(0.025, 0.75, n) * scale
+        off = ang + np.pi + rng.normal(0, 0.3, n)
+        x[:, 4] = dist * np.cos(off)
+        x[:, 5] = dist * np.sin(off)
+    elif kind == "end":  # end game: close, moving along the line, speed near v̄E or the cap
+        fast = rng.uniform(size=n) < 0.5
+        speed = np.minimum(
+            np.where(fast, vm * rng.uniform(0.8, 1, n), ve * rng.uniform(0.5, 1.5, n)), vm
+        )
+        x[:, 2:4], ang = _velocity(rng, n, speed)
+        dist = rng.uniform(0.0025, 0.2, n) * scale
+        off = ang + rng.normal(0, 0.3, n) + np.where(rng.uniform(size=n) < 0.5, 0, np.pi)
+        x[:, 4] = dist * np.cos(off)
+        x[:, 5] = dist * np.sin(off)
+    elif kind == "nearcap":  # pursuer a hair below its cap: sharp features of Z near v⊥
+        speed = vm * (1.0 - 10.0 ** rng.uniform(-9, -1, n))
+        x[:, 2:4], _ = _velocity(rng, n, speed)
+        x[:, 4:6] = rng.uniform(-0.75, 0.75, (n, 2)) * scale
+    elif kind == "far":
+        x[:, 2:4], _ = _velocity(rng, n, vm * rng.uniform(0, 1, n))
+        dist = rng.uniform(2, 8, n) * scale
+        off = rng.uniform(-np.pi, np.pi, n)
+        x[:, 4] = dist * np.cos(off)
+        x[:, 5] = dist * np.sin(off)
+    else:
+        raise ValueError(kind)
+    shift = rng.uniform(-1, 1, (n, 2)) * scale
+    x[:, 0:2] += shift
+    x[:, 4:6] += shift
+    return x
+
+
+# (family, states, seed, params): 260 states, both cases, five parameter sets.
+P_II = SCENARIOS["II"].params
+P_I = SCENARIOS["I"].params
+P_FAST = GameParams(1.0, 4.0, 0.3, 0.0)
+P_SLOW = GameParams(0.5, 1.2, 1.0, 0.0)
+P_WIDE = GameParams(2.0, 3.0, 1.5, 0.0)
+REFERENCE_SETS = [
+    ("broad", 40, 11, P_II),
+    ("broad", 25, 12, P_I),
+    ("broad", 25, 13, P_FAST),
+    ("close", 25, 14, P_II),
+    ("close", 20, 15, P_FAST),
+    ("cap", 20, 16, P_II),
+    ("cap", 15, 17, P_WIDE),
+    ("behind", 20, 18, P_FAST),
+    ("end", 25, 19, P_II),
+    ("end", 15, 20, P_SLOW),
+    ("far", 10, 21, P_I),
+    ("nearcap", 20, 22, P_II),
+]
+
+
+def _reference_job(job):
+    kind, n, seed, params = job
+    states = make_states(kind, n, seed, params)
+    return states, np.array([r.value for r in brute_force_value(states, params)])
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """Brute-force values of every reference set (two processes)."""
+    with ProcessPoolExecutor(2) as pool:
+        return list(pool.map(_reference_job, REFERENCE_SETS))
+
+
+def test_reference_sets_cover_both_cases_and_200_states(reference):
+    total = sum(len(v) for _, v in reference)
+    cases = np.concatenate(
+        [solve(s, job[3]).case for (s, _), job in zip(reference, REFERENCE_SETS, strict=True)]
+    )
+    assert total >= 200
+    assert np.sum(cases == 1) >= 20 and np.sum(cases == 2) >= 20
+
+
+@pytest.mark.parametrize("index", range(len(REFERENCE_SETS)))
+def test_matches_brute_force(reference, index):
+    states, expected = reference[index]
+    params = REFERENCE_SETS[index][3]
+    got = solve(states, params).capture_time
+    rel = np.abs(got - expected) / expected
+    assert np.all(np.isfinite(got))
+    assert rel.max() <= REL_TOL, (REFERENCE_SETS[index][:3], rel.max(), np.argmax(rel))
+
+
+def test_paper_counterexamples_match_brute_force():
+    """Notes item 3: 1.51 s, not the 4.98 of eq. (oppr); item 5: 0.979 s, not the 1.133 root."""
+    ref = brute_force_value(np.stack([ITEM3, ITEM5]), NOTES_PARAMS)
+    got = solve(np.stack([ITEM3, ITEM5]), NOTES_PARAMS).capture_time
+    np.testing.assert_allclose(got, [r.value for r in ref], rtol=REL_TOL)
+    # The brute force gives 1.511715 and 0.978923.
+    assert abs(got[0] - 1.5117) < 1e-3
+    assert abs(got[1] - 0.9789) < 1e-3
+
+
+@pytest.mark.parametrize(("name", "expected", "case"), [("I", 2.437, 1), ("II", 5.407, 2)])
+def test_paper_values(name, expected, case):
+    sc = SCENARIOS[name]
+    sol = solve(sc.initial_state, sc.params)
+    assert round(sol.capture_time, 3) == expected
+    assert sol.case == case == sc.paper_case
+    assert round(sol.capture_time, 3) == sc.paper_capture_times["nash_vs_nash"]
+
+
+def test_scenario_values_to_four_decimals():
+    """PAPER_NOTES: the formulas give 2.4367 and 5.4073."""
+    assert abs(value(SCENARIOS["I"].initial_state, SCENARIOS["I"].params) - 2.4367) < 1e-4
+    assert abs(value(SCENARIOS["II"].initial_state, SCENARIOS["II"].params) - 5.4073) < 1e-4
+
+
+def test_scenario_i_headings_are_eq_ops1():
+    """Case 1: θP* = θE*, along the tangency point of eq. (tanp) (eq. (ops1))."""
+    sc = SCENARIOS["I"]
+    sol = solve(sc.initial_state, sc.params)
+    x = sc.initial_state
+    t = sol.capture_time
+    a, ve = sc.params.pursuer_max_accel, sc.params.evader_max_speed
+    cos_t = (x[0] + x[2] * t - x[4]) / (ve * t - 0.5 * a * t * t)
+    sin_t = (x[1] + x[3] * t - x[5]) / (ve * t - 0.5 * a * t * t)
+    assert math.isclose(sol.pursuer_heading, math.atan2(sin_t, cos_t), abs_tol=1e-9)
+    assert math.isclose(sol.evader_heading, sol.pursuer_heading, abs_tol=1e-9)
+
+
+# ------------------------------------------------------------------------------------------
+# Outputs
+# ------------------------------------------------------------------------------------------
+
+
+def test_scalar_and_batch_outputs():
+    sc = SCENARIOS["II"]
+    single = solve(sc.initial_state, sc.params)
+    assert isinstance(single, NashSolution)
+    assert isinstance(single.capture_time, float)
+    assert isinstance(single.pursuer_heading, float)
+    assert isinstance(single.evader_heading, float)
+    assert isinstance(single.case, int)
+    assert single.capture_point.shape == (2,)
+    states = make_states("broad", 7, 3, sc.params)
+    batch = solve(states, sc.params)
+    assert batch.capture_time.shape == (7,)
+    assert batch.pursuer_heading.shape == (7,)
+    assert batch.case.shape == (7,)
+    assert batch.capture_point.shape == (7, 2)
+    one = solve(states[4], sc.params)
+    assert one.capture_time == pytest.approx(batch.capture_time[4], rel=1e-12)
+    np.testing.assert_allclose(value(states, sc.params), batch.capture_time)
+    with pytest.raises(ValueError, match="shape"):
+        solve(np.zeros(5), sc.params)
+    with pytest.raises(ValueError, match="finite"):
+        solve(np.array([0, 0, 0, 0, np.nan, 1.0]), sc.params)
+
+
+@pytest.mark.parametrize("index", [0, 1, 2, 3, 5, 8])
+def test_headings_meet_at_the_capture_point(index):
+    """Full thrust along θP* then coast, and full speed along θE*, meet at capture_point at V."""
+    kind, _, seed, params = REFERENCE_SETS[index]
+    states = make_states(kind, 30, seed + 100, params)
+    sol = solve(states, params)
+    t = sol.capture_time
+    pursuer = bang_coast_position(
+        states, params.pursuer_max_accel, params.pursuer_max_speed, sol.pursuer_heading, t
+    )
+    evader = states[:, 4:6] + params.evader_max_speed * t[:, None] * np.stack(
+        [np.cos(sol.evader_heading), np.sin(sol.evader_heading)], axis=1
+    )
+    scale = params.pursuer_max_speed**2 / params.pursuer_max_accel
+    np.testing.assert_allclose(evader, sol.capture_point, atol=1e-9 * scale)
+    np.testing.assert_allclose(pursuer, sol.capture_point, atol=1e-6 * scale)
+    # The case label: 1 iff the capture comes before the cap along θP*.
+    tcap = time_to_max_speed(states[:, 2:4], sol.pursuer_heading, params)
+    tol = 1e-9 * params.pursuer_max_speed / params.pursuer_max_accel
+    assert np.all((sol.case == 1) <= (t <= tcap + tol))
+    assert np.all((sol.case == 2) <= (t >= tcap - tol))
+
+
+def test_time_to_max_speed_is_eq_tptp():
+    p = P_FAST
+    rng = np.random.default_rng(4)
+    v, _ = _velocity(rng, 50, p.pursuer_max_speed * rng.uniform(0, 1, 50))
+    th = rng.uniform(-np.pi, np.pi, 50)
+    vx, vy = v[:, 0], v[:, 1]
+    tptp = (
+        np.sqrt(p.pursuer_max_speed**2 - (vx * np.sin(th) - vy * np.cos(th)) ** 2)
+        - (vx * np.cos(th) + vy * np.sin(th))
+    ) / p.pursuer_max_accel
+    np.testing.assert_allclose(time_to_max_speed(v, th, p), tptp, rtol=1e-12, atol=1e-12)
+    assert isinstance(time_to_max_speed([1.0, 0.0], 0.3, p), float)
+    # On the cap, thrusting outward: no time left; inward: the speed dips and comes back.
+    assert time_to_max_speed([4.0, 0.0], 0.2, p) == 0.0
+    assert time_to_max_speed([4.0, 0.0], math.pi, p) == pytest.approx(8.0)
+
+
+def test_intercept_time_is_the_brute_force_first_hit():
+    """T(θE) (whose supremum is V) against the reference's first-hit times."""
+    from tests.bruteforce import _Oracle, _upper_time, first_hit_times
+
+    for kind, seed, params in (("broad", 30, P_II), ("close", 31, P_FAST), ("cap", 32, P_II)):
+        x = make_states(kind, 8, seed, params)
+        th = np.random.default_rng(seed).uniform(-np.pi, np.pi, 8)
+        oracle = _Oracle(x, params, 256)
+        ref = first_hit_times(
+            oracle, np.arange(8), th, np.array([_upper_time(s, params) for s in x])
+        )
+        np.testing.assert_allclose(intercept_time(x, th, params), ref, rtol=1e-7)
+    sc = SCENARIOS["II"]
+    sol = solve(sc.initial_state, sc.params)
+    t = intercept_time(sc.initial_state, sol.evader_heading, sc.params)
+    assert isinstance(t, float) and t == pytest.approx(sol.capture_time, rel=1e-12)
+
+
+def test_reachable_boundary_is_bang_coast():
+    p = P_II
+    x = np.array([1.0, -2.0, 0.7, 1.1, 3.0, 3.0])
+    headings = np.linspace(-np.pi, np.pi, 37)
+    for t in (0.0, 0.4, 1.7, 6.0):
+        got = pursuer_reachable_boundary(x, p, t, headings)
+        ref = bang_coast_position(x, p.pursuer_max_accel, p.pursuer_max_speed, headings, t)
+        assert got.shape == (37, 2)
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
+
+
+def test_quartic_roots_against_numpy():
+    """The root finder of eq. (queq) and the line quartic: all real roots in (0, hi], double
+    roots kept."""
+    rng = np.random.default_rng(0)
+    c = rng.normal(size=(400, 4)) * [3, 2, 1, 0.5]
+    got = nash._quartic_roots(c[:, 0], c[:, 1], c[:, 2], c[:, 3], np.full(400, 10.0))
+    for i in range(400):
+        ref = np.roots([-0.25, c[i, 3], c[i, 2], c[i, 1], c[i, 0]])
+        ref = np.sort([z.real for z in ref if abs(z.imag) < 1e-9 and 0 < z.real <= 10])
+        mine = got[i][~np.isnan(got[i])]
+        np.testing.assert_allclose(mine, ref, atol=1e-9)
+    # -(t - 1)²(t - 2)(t + 3)/4: the double root at 1 is found (a rounding-level tangency).
+    poly = -0.25 * np.poly([1.0, 1.0, 2.0, -3.0])
+    got = nash._quartic_roots(*(np.array([z]) for z in poly[::-1][:4]), np.array([10.0]))
+    np.testing.assert_allclose(got[0][~np.isnan(got[0])], [1.0, 2.0], atol=1e-7)
+
+
+# ------------------------------------------------------------------------------------------
+# Invariances, degenerate states, robustness (hypothesis)
+# ------------------------------------------------------------------------------------------
+
+params_strategy = st.builds(
+    lambda a, vm, ratio: GameParams(a, vm, ratio * vm, 0.0),
+    st.floats(0.3, 3.0),
+    st.floats(0.5, 6.0),
+    st.floats(0.05, 0.95),
+)
+
+
+@st.composite
+def states_and_params(draw, box=3.0):
+    params = draw(params_strategy)
+    scale = params.pursuer_max_speed**2 / params.pursuer_max_accel
+    pos = [draw(st.floats(-box, box)) * scale for _ in range(4)]
+    speed = draw(st.floats(0.0, 1.0)) * params.pursuer_max_speed
+    heading = draw(st.floats(-math.pi, math.pi))
+    x = np.array(
+        [pos[0], pos[1], speed * math.cos(heading), speed * math.sin(heading), pos[2], pos[3]]
+    )
+    return x, params
+
+
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    data=states_and_params(),
+    shift=st.tuples(st.floats(-50, 50), st.floats(-50, 50)),
+    angle=st.floats(-math.pi, math.pi),
+)
+def test_value_invariant_under_translation_and_rotation(data, shift, angle):
+    x, params = data
+    if (
+        np.hypot(x[0] - x[4], x[1] - x[5])
+        < 1e-3 * params.pursuer_max_speed**2 / params.pursuer_max_accel
+    ):
+        return
+    c, s = math.cos(angle), math.sin(angle)
+    rot = np.array([[c, -s], [s, c]])
+    y = x.copy()
+    y[0:2] = rot @ x[0:2] + shift
+    y[2:4] = rot @ x[2:4]
+    y[4:6] = rot @ x[4:6] + shift
+    v1, v2 = solve(x, params), solve(y, params)
+    assert v2.capture_time == pytest.approx(v1.capture_time, rel=1e-6)
+
+
+@settings(max_examples=2 * EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=states_and_params(box=20.0), radius=st.floats(0.0, 1.0))
+def test_no_nan_or_exception_in_a_wide_box(data, radius):
+    x, params = data
+    params = params.replace(
+        capture_radius=radius * params.pursuer_max_speed**2 / params.pursuer_max_accel * 0.1
+    )
+    sol = solve(x, params)
+    assert math.isfinite(sol.capture_time) and sol.capture_time >= 0.0
+    assert math.isfinite(sol.pursuer_heading) and math.isfinite(sol.evader_heading)
+    assert sol.case in (1, 2)
+    assert np.all(np.isfinite(sol.capture_point))
+
+
+@pytest.mark.parametrize(
+    "state",
+    [
+        [0.0, 0.0, 0.0, 0.0, 3.0, 4.0],  # pursuer at rest
+        [0.0, 0.0, 2.0, 0.0, 3.0, 4.0],  # pursuer on its cap
+        [0.0, 0.0, 0.0, 2.0, 3.0, 4.0],  # on its cap, moving across
+        [0.0, 0.0, 1.0, 0.0, 5.0, 0.0],  # evader ahead on the line of motion
+        [0.0, 0.0, 1.0, 0.0, -5.0, 0.0],  # evader behind on the line of motion
+        [0.0, 0.0, 2.0, 0.0, 0.5, 0.0],  # capped, evader just ahead
+        [0.0, 0.0, -2.0, 0.0, 0.5, 0.0],  # capped, evader just behind
+        [0.0, 0.0, 0.5, 0.0, 1.0, 0.0],  # the end-game trap of notes item 2: d = 2 v̄E²/āP
+        [1.0, 1.0, 0.3, -0.2, 1.0, 1.0],  # agents coincide
+        [0.0, 0.0, 0.0, 0.0, 1e-9, 0.0],  # nearly coincide
+    ],
+)
+def test_degenerate_states(state):
+    x = np.array(state)
+    sol = solve(x, P_II)
+    assert math.isfinite(sol.capture_time) and sol.capture_time >= 0.0
+    assert sol.case in (1, 2)
+    if np.hypot(x[0] - x[4], x[1] - x[5]) == 0.0:
+        assert sol.capture_time == 0.0
+    ref = brute_force_value(x, P_II)[0].value
+    assert sol.capture_time == pytest.approx(ref, rel=REL_TOL, abs=1e-9)
+
+
+def test_within_the_capture_radius_the_value_is_zero():
+    params = P_II.replace(capture_radius=0.2)
+    sol = solve(np.array([0.0, 0.0, 1.0, 0.5, 0.15, -0.1]), params)
+    assert sol.capture_time == 0.0
+    np.testing.assert_allclose(sol.capture_point, [0.15, -0.1])
+
+
+# ------------------------------------------------------------------------------------------
+# The HJI equation (hji) and the min-max condition of the Hamiltonian
+# ------------------------------------------------------------------------------------------
+
+
+def _smooth_states(params, n, seed):
+    """Random states below the cap where the solution is regular: same case and continuous
+    headings at x and x ± f h (away from the case switch and from jumps of the evader heading)."""
+    x = make_states("broad", n, seed, params)
+    x[:, 2:4] *= 0.9
+    sol = solve(x, params)
+    f = nash._nash_dynamics(x, params, sol)
+    h = 1e-4
+    fwd, bwd = solve(x + h * f, params), solve(x - h * f, params)
+    tcap = time_to_max_speed(x[:, 2:4], sol.pursuer_heading, params)
+    # A supremum at a jump of T(θE) (a fold of the contact curve: the sup is a one-sided limit)
+    # is not a smooth maximum: T drops next to the maximising heading on one side.
+    near = [intercept_time(x, sol.evader_heading + s, params) for s in (-1e-6, 1e-6)]
+    smooth_max = np.minimum(*near) > sol.capture_time * (1.0 - 1e-6)
+    keep = (
+        (fwd.case == sol.case)
+        & (bwd.case == sol.case)
+        & (np.abs(nash._wrap(fwd.evader_heading - sol.evader_heading)) < 1e-2)
+        & (np.abs(nash._wrap(bwd.evader_heading - sol.evader_heading)) < 1e-2)
+        & (np.abs(sol.capture_time - tcap) > 1e-2)
+        & smooth_max
+    )
+    return x[keep], sol.case[keep]
+
+
+@pytest.mark.parametrize("params", [P_II, P_I, P_FAST])
+def test_hji_residual_along_the_nash_controls(params):
+    x, _ = _smooth_states(params, 60, 7)
+    assert len(x) >= 30
+    res = hji_residual(x, params, h=1e-5)
+    assert np.max(np.abs(res)) < 1e-5
+
+
+def test_hamiltonian_min_max_condition():
+    """w* maximises ∇V·f everywhere; u* minimises it in case 1 but not in case 2.
+
+    The case-2 failure is the one PAPER_NOTES item 4 anticipates: the paper's HJI check only
+    substitutes the strategies. At Scenario II a different thrust lowers ∇V·f below -1, i.e. the
+    evader's Nash line is intercepted sooner by a pursuer that does not keep one thrust heading.
+    """
+    x1, c1 = _smooth_states(P_I, 40, 8)
+    x2, _ = _smooth_states(P_II, 40, 9)
+    hji1, gp1, ge1 = hamiltonian_gap(x1, P_I)
+    hji2, _, ge2 = hamiltonian_gap(x2, P_II)
+    assert np.max(np.abs(hji1)) < 1e-4 and np.max(np.abs(hji2)) < 1e-4
+    assert np.max(ge1) < 1e-5 and np.max(ge2) < 1e-5
+    assert np.nanmax(gp1[c1 == 1]) < 1e-5
+    sc = SCENARIOS["II"]
+    _, gp, _ = hamiltonian_gap(sc.initial_state, sc.params)
+    assert gp[0] > 1e-3
