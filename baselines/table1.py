@@ -111,12 +111,12 @@ def _note(row: Row, max_time: float) -> str:
     diff = row.capture_time - row.paper
     if abs(diff) <= max(2 * row.dt, 2e-3):
         return "agrees within the step size"
+    if math.isinf(row.capture_time) and row.nash_mode == "nash_open_loop":
+        return "the plan made at reset for the Nash evader misses an evader that goes elsewhere"
     if math.isinf(row.capture_time):
-        return "no capture within the time limit (see README: end-game trap)"
+        return "no capture: the re-planning pursuer settles behind the evader (PAPER_NOTES item 2)"
     if row.pairing == "nash_vs_nash" and row.nash_mode == "nash":
-        return "re-planning is not time-consistent (PAPER_NOTES item 1)"
-    if row.pairing == "nash_vs_pure_evasion":
-        return "depends on the pursuer's end game (PAPER_NOTES item 2)"
+        return "re-planning is not time-consistent: the evader gains on a new line (items 1, 4)"
     return f"differs by {diff:+.3f} s"
 
 
@@ -212,7 +212,8 @@ def save_figures(outdir: Path, rows: Sequence[Row]) -> list[Path]:
             f"Fig. {fig_no}: Scenario {name}, x0 = {tuple(scenario.initial_state.tolist())}, "
             f"$\\bar v_P$={scenario.params.pursuer_max_speed:g}, "
             f"$\\bar a_P$={scenario.params.pursuer_max_accel:g}, "
-            f"$\\bar v_E$={scenario.params.evader_max_speed:g}, dt = {finest:g}"
+            f"$\\bar v_E$={scenario.params.evader_max_speed:g}, dt = {finest:g}",
+            y=1.04,
         )
         path = outdir / f"fig{fig_no}_scenario_{name}.png"
         fig.savefig(path, dpi=110, bbox_inches="tight")

@@ -24,6 +24,8 @@ the min and max over the repeats. Rates count env-steps (one step of one game; a
   stable-baselines3 (its default ``n_steps=2048``, ``batch_size=64``, ``n_epochs=10``, an
   ``MlpPolicy`` on 8 envs) for comparison.
 
+Batched envs are timed in their steady state (after a warm-up that brings the pursuers to their
+speed cap, where the motion is costlier); the single-game envs' warm-up run does the same.
 Timings share the machine with whatever else runs on it: compare rows of one run.
 """
 
@@ -91,7 +93,7 @@ def role_env_case(n: int, quick: bool) -> Callable[[], int]:
     env = pe_env.PursuerEnv(opponent="straight")
     env.reset(seed=0)
     actions = _actions(np.random.default_rng(0), (2,))
-    steps = 2_000 if quick else 10_000
+    steps = 3_000 if quick else 20_000
 
     def run() -> int:
         for k in range(steps):
@@ -101,6 +103,13 @@ def role_env_case(n: int, quick: bool) -> Callable[[], int]:
         return steps
 
     return run
+
+
+def _warm_up(step: Callable[[int], object], quick: bool) -> None:
+    """Play until the steady state: the cycled random actions drift every pursuer up to its speed
+    cap within ~6 s of game time, where every step slides along the cap (the costlier motion)."""
+    for k in range(200 if quick else 600):
+        step(k)
 
 
 def _batched_steps(n: int, quick: bool) -> int:
@@ -117,8 +126,10 @@ def vector_env_case(opponent: str) -> Callable[[int, bool], Callable[[], int]]:
         env.reset(seed=0)
         actions = _actions(np.random.default_rng(0), (n, 2), 4)
         steps = _batched_steps(n, quick)
-        if opponent.startswith("nash"):  # the solver dominates: a few steps are enough
+        if opponent.startswith("nash"):  # the solver dominates: a few steps, no warm-up
             steps = max(1 if quick else 2, steps // 20)
+        else:
+            _warm_up(lambda k: env.step(actions[k % 4]), quick)
 
         def run() -> int:
             for k in range(steps):
@@ -136,6 +147,7 @@ def sb3_vec_env_case(n: int, quick: bool) -> Callable[[], int]:
     env.reset()
     actions = _actions(np.random.default_rng(0), (n, 2), 4)
     steps = _batched_steps(n, quick)
+    _warm_up(lambda k: env.step(actions[k % 4]), quick)
 
     def run() -> int:
         for k in range(steps):

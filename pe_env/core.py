@@ -27,6 +27,7 @@ the same game, which ``tests/test_vector_env.py`` checks.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -138,24 +139,33 @@ def observe(states: npt.ArrayLike | State) -> FloatArray | tuple[float, float, f
 
 def observe_clipped(
     states: npt.ArrayLike | State,
-    low: npt.NDArray[np.float32],
-    high: npt.NDArray[np.float32],
+    low: npt.NDArray[np.float32] | Sequence[float],
+    high: npt.NDArray[np.float32] | Sequence[float],
 ) -> npt.NDArray[np.float32]:
     """The observation as every env returns it: :func:`observe`, cast to float32 and clipped to
     the space's bounds ``[low, high]`` (:func:`observation_bounds`).
 
-    The clip only absorbs rounding: the bounds hold for every reachable state. ``states`` is an
+    ``low`` and ``high`` are the float32 bounds, as arrays or (faster for a tuple ``states``) as
+    lists of their values. The clip only absorbs rounding: the bounds hold for every reachable
+    state. ``states`` is an
     ``(..., 6)`` array (result ``(..., 4)``) or a :data:`State` tuple (result ``(4,)``); both clip
     in float64 and then round to float32, so they give the same bits for the same game (and the
     same as rounding first and clipping after: the bounds are float32 numbers and rounding is
     monotone).
     """
     if isinstance(states, tuple):
-        clipped = [
-            min(max(value, lo), hi)
-            for value, lo, hi in zip(_relative(*states), low.tolist(), high.tolist(), strict=True)
-        ]
-        return np.array(clipped, dtype=np.float32)
+        dx, dy, vx, vy = _relative(*states)
+        lo = low.tolist() if isinstance(low, np.ndarray) else low
+        hi = high.tolist() if isinstance(high, np.ndarray) else high
+        return np.array(
+            (
+                min(max(dx, lo[0]), hi[0]),
+                min(max(dy, lo[1]), hi[1]),
+                min(max(vx, lo[2]), hi[2]),
+                min(max(vy, lo[3]), hi[3]),
+            ),
+            dtype=np.float32,
+        )
     states = np.asarray(states, dtype=np.float64)
     obs = np.empty((*states.shape[:-1], OBSERVATION_SIZE), dtype=np.float32)
     # Column by column (contiguous for the column-major states of pe_env.dynamics), clipped in

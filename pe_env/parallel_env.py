@@ -231,7 +231,7 @@ class PursuitEvasionParallelEnv(ParallelEnv):
             dtype=np.float64,
         )
 
-        self._obs_low, self._obs_high = low_obs, high_obs
+        self._obs_low, self._obs_high = low_obs.tolist(), high_obs.tolist()
         self._np_random: np.random.Generator | None = None
         self._state: core.State | None = None
         self._steps = 0
