@@ -28,6 +28,7 @@ import numpy.typing as npt
 
 from baselines.nash import solve, time_to_max_speed
 from pe_env.params import GameParams
+from pe_env.policy import as_state_batch
 
 __all__ = [
     "NashEvader",
@@ -42,14 +43,6 @@ FloatArray = npt.NDArray[np.float64]
 
 # Relative tolerance (of the time v̄P/āP) under which the time left before the cap counts as zero.
 _CAP_TIME_TOL = 1e-9
-
-
-def _as_batch(states: npt.ArrayLike) -> tuple[FloatArray, bool]:
-    """(6,) or (N, 6) -> ((N, 6) float64, whether the input was a single state)."""
-    array = np.asarray(states, dtype=np.float64)
-    if array.shape[-1:] != (6,) or array.ndim not in (1, 2):
-        raise ValueError(f"states must have shape (6,) or (N, 6), got {array.shape}")
-    return array.reshape(-1, 6), array.ndim == 1
 
 
 def _unit(vectors: FloatArray) -> FloatArray:
@@ -113,7 +106,7 @@ class NashPursuer(_Stateless):
     role = "pursuer"
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
-        batch, single = _as_batch(states)
+        batch, single = as_state_batch(states)
         sol = solve(batch, self.params)
         heading = np.atleast_1d(sol.pursuer_heading)
         thrust = _heading_vector(heading)
@@ -131,7 +124,7 @@ class NashEvader(_Stateless):
     role = "evader"
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
-        batch, single = _as_batch(states)
+        batch, single = as_state_batch(states)
         sol = solve(batch, self.params)
         return _out(_heading_vector(np.atleast_1d(sol.evader_heading)), single)
 
@@ -152,7 +145,7 @@ class _OpenLoop:
         self._heading: FloatArray | None = None
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
-        batch, _ = _as_batch(states)
+        batch, _ = as_state_batch(states)
         sol = solve(batch, self.params)
         heading = np.atleast_1d(
             sol.pursuer_heading if self.role == "pursuer" else sol.evader_heading
@@ -186,7 +179,7 @@ class NashPursuerOpenLoop(_OpenLoop):
     role = "pursuer"
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
-        batch, single = _as_batch(states)
+        batch, single = as_state_batch(states)
         heading = self._plan_for(batch)
         return _out(_bang_coast_thrust(batch[:, 2:4], heading, self.params, self.dt), single)
 
@@ -197,7 +190,7 @@ class NashEvaderOpenLoop(_OpenLoop):
     role = "evader"
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
-        batch, single = _as_batch(states)
+        batch, single = as_state_batch(states)
         return _out(_heading_vector(self._plan_for(batch)), single)
 
 
@@ -207,7 +200,7 @@ class PurePursuit(_Stateless):
     role = "pursuer"
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
-        batch, single = _as_batch(states)
+        batch, single = as_state_batch(states)
         return _out(_unit(batch[:, 4:6] - batch[:, 0:2]), single)
 
 
@@ -217,5 +210,5 @@ class PureEvasion(_Stateless):
     role = "evader"
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
-        batch, single = _as_batch(states)
+        batch, single = as_state_batch(states)
         return _out(_unit(batch[:, 4:6] - batch[:, 0:2]), single)

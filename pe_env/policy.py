@@ -35,6 +35,7 @@ __all__ = [
     "Policy",
     "RandomPolicy",
     "StraightPolicy",
+    "as_state_batch",
     "make_policy",
     "register_opponent",
     "registered_opponents",
@@ -64,7 +65,7 @@ class Policy(Protocol):
     def reset(self, states: FloatArray, mask: npt.NDArray[np.bool_] | None = None) -> None: ...
 
 
-def _batch(states: npt.ArrayLike) -> tuple[FloatArray, bool]:
+def as_state_batch(states: npt.ArrayLike) -> tuple[FloatArray, bool]:
     """(6,) or (N, 6) -> ((N, 6) float64, whether the input was a single state)."""
     array = np.asarray(states, dtype=np.float64)
     if array.ndim not in (1, 2) or array.shape[-1] != 6:
@@ -102,7 +103,7 @@ class RandomPolicy:
         """Nothing to plan."""
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
-        batch, single = _batch(states)
+        batch, single = as_state_batch(states)
         u = self.np_random.random((len(batch), 2))
         radius = np.sqrt(u[:, 0])
         angle = 2.0 * np.pi * u[:, 1]
@@ -131,7 +132,7 @@ class StraightPolicy:
         self._heading: FloatArray | None = None
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
-        batch, _ = _batch(states)
+        batch, _ = as_state_batch(states)
         if mask is None or self._heading is None or len(self._heading) != len(batch):
             self._heading = _line_of_sight(batch)
         else:
@@ -139,7 +140,7 @@ class StraightPolicy:
             self._heading[rows] = _line_of_sight(batch[rows])
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
-        batch, single = _batch(states)
+        batch, single = as_state_batch(states)
         if self._heading is None or len(self._heading) != len(batch):
             self.reset(batch)
         assert self._heading is not None
