@@ -47,7 +47,10 @@ All computations run in units where ``ā_P = v̄_P = 1`` (lengths ``v̄P²/āP``
      saturated sample refined by parabolas and checked for stationarity, or a valid tangency
      root) is V if its own evader line meets nothing earlier (the certificate). Trusted only with
      one run of valid samples, no support dip narrower than the grid, and a pursuer not within 1%
-     of its cap.
+     of its cap. A best sample next to an invalid one (a component narrower than two grid steps,
+     typical of a slow evader: a third of the states at v̄E/v̄P = 0.075) is refined by a local
+     parabolic ascent (``_local_max``); only where that leaves the valid set are the ends of
+     validity searched.
   2. *Component-adaptive sampling* (``_Block``): the saturated part of Z is located by the minima
      of the support function ``min over τ >= t_θ`` of (t2t) on a coarse grid, each component
      bounded exactly and resampled (cosine-clustered; extra samples around v⊥ near the cap);
@@ -55,7 +58,15 @@ All computations run in units where ``ā_P = v̄_P = 1`` (lengths ``v̄P²/āP``
   3. *Full search* (``_full_search``, folds and end games): V is the maximum of ``T`` over all
      smooth maxima, tangency points and both sides (``± 1e-9`` rad) of every fold and run end of
      the sampled branches of Z (saturated and circular), each refined by a stacked-sample
-     parabolic search in the cosine parameter of its component.
+     parabolic search in the cosine parameter of its component. A state where no candidate line
+     meets the pursuer (a saturated component narrower than the coarse grid) is searched again
+     on a 36 times finer one.
+
+  Where the time goes (āP = 1, v̄P = 4, v̄E = 0.3, 65536 mixed states, one thread): tier 1 takes
+  ~65% (a third each for the grid and its trust checks, the top of Z with the tangency quartics,
+  and the certificate's line quartic and O × W scan), tier 3 ~30% for the 2.5% of states that
+  reach it (~300-400 µs each, half of it the exact first contact of ~24 candidate lines per
+  state). A single state costs ~2 ms of NumPy call overhead (~8000 calls), not arithmetic.
 
 Quartic roots (eq. (queq) and the line quartic): the roots in ``(0, t_max]`` are bracketed between
 the critical points (closed-form cubic, polished by Newton) and refined by safeguarded Newton; a
@@ -95,6 +106,8 @@ FloatArray = npt.NDArray[np.float64]
 # Coarse thrust-heading grid that locates the saturated components of Z (uniform, offset so
 # that no grid heading is exactly along an axis of a symmetric state).
 _N_COARSE = 40
+# The coarse grid of the full search's second try at a state where the first found no contact.
+_N_COARSE_RETRY = 1440
 # Samples per saturated component (cosine-clustered towards its ends).
 _N_SAT = 24
 # Uniform heading grid of the cheap first tier.
@@ -112,8 +125,9 @@ _FOLD_EPS = 1e-9
 _DOUBLE_ROOT_TOL = 1e-14
 # Relative slack of the "first contact is the top point itself" certificate.
 _CERT_TOL = 1e-10
-# States per block (keeps the (block, headings) temporaries in cache).
-_CHUNK = 4096
+# States per block: large enough to amortise the Python overhead of the refinement loops (which
+# is per call, not per state), small enough for the (block, headings) temporaries (~6 MB each).
+_CHUNK = 16384
 # States per block of the full search.
 _CHUNK_FULL = 512
 # Worker threads for large batches.
@@ -311,14 +325,19 @@ def _quartic_roots(c0, c1, c2, c3, hi):
         fa = flo[ir, ic].copy()
         fb = fup[ir, ic].copy()
         k3, k2, k1, k0 = c3[ir], c2[ir], c1[ir], c0[ir]
+        scale = (np.abs(k3), np.abs(k2), np.abs(k1), np.abs(k0))
         t = a - fa * (b - a) / (fb - fa)
         side = np.zeros(len(t))
 
-        def step(tt, a, b, fa, fb, side, q3, q2, q1, q0):
+        def step(tt, a, b, fa, fb, side, q3, q2, q1, q0, s3, s2, s1, s0):
             """One safeguarded Newton step on a bracket (Illinois-weighted regula falsi when a
-            Newton step leaves it); returns the updated bracket and whether it has converged."""
+            Newton step leaves it); returns the updated bracket and whether it has converged:
+            the step is at rounding level, or f(t) is (below the evaluation error of Horner's
+            rule, ~1e-15 of the sum of the terms' magnitudes, a smaller value means nothing)."""
             ft = (((-0.25 * tt + q3) * tt + q2) * tt + q1) * tt + q0
             fp = ((-tt + 3.0 * q3) * tt + 2.0 * q2) * tt + q1
+            at = np.abs(tt)
+            noise = ((((0.25 * at + s3) * at + s2) * at + s1) * at + s0) * 1e-15
             left = np.signbit(ft) == np.signbit(fa)
             a2 = np.where(left, tt, a)
             b2 = np.where(left, b, tt)
@@ -328,14 +347,22 @@ def _quartic_roots(c0, c1, c2, c3, hi):
                 tn = tt - ft / fp
                 rf = a2 - fa2 * (b2 - a2) / (fb2 - fa2)
             rf = np.where((rf > a2) & (rf < b2), rf, 0.5 * (a2 + b2))
-            tn = np.where((tn > a2) & (tn < b2), tn, rf)
-            conv = (np.abs(tn - tt) <= 2e-15 * (1.0 + np.abs(tt))) | (ft == 0.0) | (b2 <= a2)
+            # A Newton step that overshoots an end of the bracket by a rounding-level amount puts
+            # the root at that end (otherwise the safeguard would bisect towards it for ~40
+            # steps, since regula falsi cannot leave the end either).
+            near_a = (tn <= a2) & (a2 - tn <= 2e-15 * (1.0 + np.abs(a2)))
+            near_b = (tn >= b2) & (tn - b2 <= 2e-15 * (1.0 + np.abs(b2)))
+            inside = (tn > a2) & (tn < b2)
+            tn = np.where(inside, tn, np.where(near_a, a2, np.where(near_b, b2, rf)))
+            conv = (np.abs(tn - tt) <= 2e-15 * (1.0 + at)) | (np.abs(ft) <= noise) | (b2 <= a2)
+            conv |= near_a | near_b
             tn = np.where(ft == 0.0, tt, tn)
             return tn, a2, b2, fa2, fb2, np.where(left, 1.0, -1.0), conv
 
-        # A few full-width steps (most brackets converge), then the stragglers alone.
-        for _ in range(6):
-            t, a, b, fa, fb, side, conv = step(t, a, b, fa, fb, side, k3, k2, k1, k0)
+        # Full-width steps while most brackets converge (~8-10 steps from the regula falsi
+        # start), then the stragglers alone.
+        for _ in range(9):
+            t, a, b, fa, fb, side, conv = step(t, a, b, fa, fb, side, k3, k2, k1, k0, *scale)
         live = np.nonzero(~conv)[0]
         for _ in range(60):
             if len(live) == 0:
@@ -351,6 +378,7 @@ def _quartic_roots(c0, c1, c2, c3, hi):
                 k2[live],
                 k1[live],
                 k0[live],
+                *(z[live] for z in scale),
             )
             t[live], a[live], b[live], fa[live], fb[live], side[live] = out[:6]
             live = live[~out[6]]
@@ -372,7 +400,8 @@ class _Block:
 
     uniform = False
 
-    def __init__(self, d, v, e, r, tangency=True):
+    def __init__(self, d, v, e, r, tangency=True, n_coarse=_N_COARSE):
+        self.n_coarse = n_coarse
         self.dx, self.dy = d[:, 0].copy(), d[:, 1].copy()
         self.vx, self.vy = v[:, 0].copy(), v[:, 1].copy()
         self.e, self.r = e, r
@@ -479,17 +508,24 @@ class _Block:
         inward = np.arctan2(-cy, -cx)
         # Internal (σ = -1): E inside P (far side of E's circle) or P inside E. External: the
         # point of E's circle towards c, reached from c inwards.
-        th_int = np.where(0.5 * t * t + r >= e * t, inward, outward)
+        int_in = 0.5 * t * t + r >= e * t
+        th_int = np.where(int_in, inward, outward)
         th_e = np.where(sigma < 0, th_int, outward)
-        th_p = np.where(sigma < 0, th_int, inward)
-        _, _, tcap = _cap_terms(vx[:, None], vy[:, None], np.cos(th_p), np.sin(th_p))
+        p_in = np.where(sigma < 0, int_in, True)
+        th_p = np.where(p_in, inward, outward)
+        # The thrust direction as a unit vector (±c/|c|) rather than cos/sin of θP.
+        cn = np.hypot(cx, cy)
+        sgn = np.where(p_in, -1.0, 1.0) / np.where(cn > 0.0, cn, 1.0)
+        ux = np.where(cn > 0.0, sgn * cx, np.where(p_in, -1.0, 1.0))
+        uy = sgn * cy
+        _, _, tcap = _cap_terms(vx[:, None], vy[:, None], ux, uy)
         ok = ~np.isnan(rts) & (tcap >= t * (1.0 - 1e-12)) & (t > 0.0)
         return rts, th_e, th_p, ok
 
     # ---- saturated part of Z: components in θP and dense samples ----
     def _sat_components(self):
         n = self.n
-        k0n = _N_COARSE
+        k0n = self.n_coarse
         step = _TWO_PI / k0n
         th0 = -np.pi + step * (np.arange(k0n) + 0.5)
         rows = np.arange(n)
@@ -693,36 +729,45 @@ class _Block:
             ox, oy = self.s_o[0][ci], self.s_o[1][ci]
             px, py = self.s_p[0][ci], self.s_p[1][ci]
         wx, wy = px - e * uex[qi, None], py - e * uey[qi, None]
-        w2 = wx * wx + wy * wy
-        chi = (ox * wy - oy * wx) / np.sqrt(w2)
-        sv = -(ox * wx + oy * wy) / w2
+        # O × W unnormalised over the samples (its signs are those of (O × W)/|W|, and
+        # 1 - e <= |W| <= 1 + e since |p| = 1); normalised, and -O·W/|W|², at the brackets only.
+        cross = ox * wy - oy * wx
         per = self.c_per[ci]
-        th = self.s_th[ci]
-        tcap = self.s_tcap[ci]
-        nxt = np.roll(chi, -1, axis=1)
-        change = (chi == 0.0) | (chi * nxt < 0.0)
+        nxt = np.roll(cross, -1, axis=1)
+        change = (cross == 0.0) | (cross * nxt < 0.0)
         change[:, -1] &= per
         # Samples on the line itself (|O × Ŵ| at rounding level): a flat stretch of Z, e.g. the
         # forward headings of a pursuer on its cap, which all coast along the same line.
-        on_line = np.abs(chi) <= 1e-13 * (np.hypot(ox, oy) + 1.0)
+        # (|Ox| + |Oy| is within a factor √2 of |O|; the threshold is a rounding level.)
+        on_line = np.abs(cross) <= (1e-13 * (1.0 - e)) * (np.abs(ox) + np.abs(oy) + 1.0)
         change |= on_line
         ir, ic = np.nonzero(change)
         if len(ir) == 0:
             return best_t, best_th
-        icn = (ic + 1) % th.shape[1]
-        a = th[ir, ic]
-        b = np.where(ic + 1 < th.shape[1], th[ir, icn], th[ir, icn] + _TWO_PI)
-        fa = np.where(on_line[ir, ic], 0.0, chi[ir, ic])
-        fb = nxt[ir, ic]
+        # Headings and cap times are read at the brackets only (no (components, samples) gather).
+        cr = ci[ir]
+        kc = cross.shape[1]
+        icn = (ic + 1) % kc
+        a = self.s_th[cr, ic]
+        b = np.where(ic + 1 < kc, self.s_th[cr, icn], self.s_th[cr, icn] + _TWO_PI)
+
+        def at(col):
+            oxc, oyc, wxc, wyc = ox[ir, col], oy[ir, col], wx[ir, col], wy[ir, col]
+            w2c = wxc * wxc + wyc * wyc
+            return (oxc * wyc - oyc * wxc) / np.sqrt(w2c), -(oxc * wxc + oyc * wyc) / w2c
+
+        chi_a, sv_a = at(ic)
+        fb, sv_b = at(icn)
+        fa = np.where(on_line[ir, ic], 0.0, chi_a)
         with np.errstate(all="ignore"):
             lam = np.where(fa != fb, fa / (fa - fb), 0.0)
         lam = np.clip(np.nan_to_num(lam), 0.0, 1.0)
-        s_est = sv[ir, ic] + lam * (sv[ir, icn] - sv[ir, ic])
+        s_est = sv_a + lam * (sv_b - sv_a)
         th_est = a + lam * (b - a)
         qq = qi[ir]
         # A meeting counts only after the cap time (s >= t_θ): brackets clearly before it at
         # both ends are dropped.
-        before = (sv[ir, ic] < 0.9 * tcap[ir, ic]) & (sv[ir, icn] < 0.9 * tcap[ir, icn])
+        before = (sv_a < 0.9 * self.s_tcap[cr, ic]) & (sv_b < 0.9 * self.s_tcap[cr, icn])
         keep = (s_est > 0.0) & ~before
         if skip is not None:
             sk_thp, sk_tau = skip[0][qq], skip[1][qq]
@@ -806,15 +851,19 @@ class _UniformBlock(_Block):
         hr, hk = np.nonzero(dip)
         hidden = np.zeros(n, bool)
         if len(hr):
-            x = _refine_extremum(
+            # The first three samples of the search are the dip and its grid neighbours.
+            near = sup[hr[:, None], (hk[:, None] + np.arange(-1, 2)[None, :]) % k]
+            _, low = _refine_extremum(
                 lambda z: self.support(hr[:, None], z),
                 th[hk] - step,
                 th[hk] + step,
                 np.zeros(len(hr), bool),
                 n_first=3,
                 n_polish=2,
+                f_first=near,
+                value=True,
             )
-            hidden[hr[self.support(hr, x) <= 0.0]] = True
+            hidden[hr[low <= 0.0]] = True
         # Runs of valid larger roots (a run starts at a valid sample after an invalid one). The
         # highest point of Z_s is on the larger root; with one run, its refined maximum is it
         # (the refinement reports failure when the best sample ends the run).
@@ -828,18 +877,20 @@ class _UniformBlock(_Block):
 # --------------------------------------------------------------------------------------------
 
 
-def _refine_extremum(fun, lo, hi, maximize, n_first=5, n_polish=4):
+def _refine_extremum(fun, lo, hi, maximize, n_first=5, n_polish=4, f_first=None, value=False):
     """Extremum of ``fun`` on ``[lo, hi]`` per row: a stacked sample, then parabolic polishing.
 
     ``fun(x)`` takes ``(m, k)`` parameters. ``n_first`` equally spaced samples locate the best
-    point; parabolas through a 3-point stencil kept inside the bracket (its width shrinking
-    8-fold each time) converge on a smooth extremum. The best point seen is returned, so an
-    extremum at an end of the bracket (or at a kink) is found too.
+    point (``f_first``: their values, ``(m, n_first)``, where the caller has them already);
+    parabolas through a 3-point stencil kept inside the bracket (its width shrinking 8-fold each
+    time) converge on a smooth extremum. The best point seen is returned (and its value, NaN
+    mapped to ``∓inf``, with ``value=True``), so an extremum at an end of the bracket (or at a
+    kink) is found too.
     """
     sgn = np.where(maximize, 1.0, -1.0)[:, None]
     u = np.linspace(0.0, 1.0, n_first)[None, :]
     x = lo[:, None] + (hi - lo)[:, None] * u
-    f = sgn * fun(x)
+    f = sgn * (fun(x) if f_first is None else f_first)
     f = np.where(np.isnan(f), -np.inf, f)
     k = np.argmax(f, axis=1)
     ar = np.arange(len(lo))
@@ -864,7 +915,34 @@ def _refine_extremum(fun, lo, hi, maximize, n_first=5, n_polish=4):
         j = np.argmax(cand_f, axis=1)
         best_x, best_f = cand_x[ar, j], cand_f[ar, j]
         h = h / 8.0
+    if value:
+        return best_x, sgn[:, 0] * best_f
     return best_x
+
+
+def _local_max(fun, sub, x, h, n_iter=8, h_min=1e-7):
+    """Local maximum of ``fun(x, sub)`` near ``x`` by parabolas through 3-point stencils.
+
+    Each stencil is centred on the previous vertex with a half-width equal to the last step
+    (at most the previous half-width, at least ``h_min``), so the iteration converges
+    superlinearly on a smooth maximum. Returns ``(x, ok)``; ``ok`` is False for rows where a
+    stencil left the valid set (``fun`` not finite) or was not concave.
+    """
+    ok = np.ones(len(x), bool)
+    for _ in range(n_iter):
+        fs = fun(np.stack([x - h, x, x + h], axis=1), sub)
+        f0, f1, f2 = fs[:, 0], fs[:, 1], fs[:, 2]
+        den = f0 - 2.0 * f1 + f2
+        good = np.isfinite(den) & (den < 0.0)
+        ok &= good
+        with np.errstate(all="ignore"):
+            step = np.where(good, 0.5 * h * (f0 - f2) / den, 0.0)
+        step = np.clip(step, -2.0 * h, 2.0 * h)
+        x = x + step
+        h = np.clip(np.abs(step), h_min, h)
+        if not np.any(ok & (np.abs(step) > h_min)):
+            break
+    return x, ok
 
 
 def _illinois(fun, args, a, b, fa=None, fb=None, n_iter=100, xtol=1e-15):
@@ -885,7 +963,19 @@ def _illinois(fun, args, a, b, fa=None, fb=None, n_iter=100, xtol=1e-15):
         with np.errstate(all="ignore"):
             m = b - fb * (b - a) / (fb - fa)
         lo_, hi_ = np.minimum(a, b), np.maximum(a, b)
-        m = np.where((m > lo_) & (m < hi_), m, 0.5 * (a + b))
+        # A secant point on an end (to within the tolerance) steps half a tolerance inside it,
+        # so that a root at that end closes the bracket at once instead of by bisection.
+        tol_m = xtol * (1.0 + np.abs(m))
+        inside = (m > lo_) & (m < hi_)
+        nudge_lo = ~inside & (np.abs(m - lo_) <= tol_m) & (hi_ - lo_ > tol_m)
+        nudge_hi = ~inside & (np.abs(m - hi_) <= tol_m) & (hi_ - lo_ > tol_m)
+        m = np.where(
+            inside,
+            m,
+            np.where(
+                nudge_lo, lo_ + 0.5 * tol_m, np.where(nudge_hi, hi_ - 0.5 * tol_m, 0.5 * (a + b))
+            ),
+        )
         fm = fun(m, *args)
         left = np.signbit(fm) == np.signbit(fa)
         a2 = np.where(left, m, a)
@@ -987,6 +1077,14 @@ class _Seqs:
     def neighbours(self, i, j, step):
         jn = (j + step) % self.phi.shape[1]
         return jn, self.br[i, jn] == self.br[i, j]
+
+    def neighbour_phi(self, i, j, jn, step):
+        """φ of the neighbour ``jn = j + step`` (mod the length) of sample ``j``, unwrapped on a
+        periodic sequence (``± 2π`` across its seam), so that the bracket between the two is one
+        sampling step and not the rest of the circle."""
+        phi = self.phi[i, jn]
+        seam = (jn < j) if step > 0 else (jn > j)
+        return np.where(self.periodic[i] & seam, phi + step * _TWO_PI, phi)
 
 
 def _loop(a0, a1):
@@ -1120,7 +1218,7 @@ def _refine_segments(seq, i, j, value, maximize):
     out = []
     for step in (-1, 1):
         jn, same = seq.neighbours(i, j, step)
-        other = np.where(same & seq.ok[i, jn], seq.phi[i, jn], here)
+        other = np.where(same & seq.ok[i, jn], seq.neighbour_phi(i, j, jn, step), here)
         phi = _refine_extremum(fun, np.minimum(here, other), np.maximum(here, other), mx)
         tau, the, ok, x = seq.evaluate(i, phi, br)
         out.append((seq.state[i], tau, the, ok, x))
@@ -1228,7 +1326,7 @@ def _top_fast(blk):
         jm, same_m = seq.neighbours(i, j, -1)
         jp, same_p = seq.neighbours(i, j, 1)
         br = seq.br[i, j]
-        x0, x1, x2 = seq.phi[i, jm], seq.phi[i, j], seq.phi[i, jp]
+        x0, x1, x2 = seq.neighbour_phi(i, j, jm, -1), seq.phi[i, j], seq.neighbour_phi(i, j, jp, 1)
         f0, f1, f2 = seq.tau[i, jm], seq.tau[i, j], seq.tau[i, jp]
         interior = same_m & same_p & seq.ok[i, jm] & seq.ok[i, jp] & (x0 != x1) & (x2 != x1)
         tol = 1e-12 * (1.0 + np.abs(f1))
@@ -1238,7 +1336,9 @@ def _top_fast(blk):
         ok_here = interior & ~plateau
         ii, bb = i[:, None], br[:, None]
 
-        def fun(x, ii=ii, bb=bb, seq=seq):
+        def fun(x, sub=None, ii=ii, bb=bb, seq=seq):
+            if sub is not None:
+                ii, bb = ii[sub], bb[sub]
             tau, _, ok, _ = seq.evaluate(ii, x, bb)
             return np.where(ok, tau, -np.inf)
 
@@ -1275,6 +1375,24 @@ def _top_fast(blk):
         run_end = (valid_m ^ valid_p) | (~valid_m & ~valid_p & same_m & same_p)
         if np.any(run_end):
             k = np.nonzero(run_end)[0]
+            # Most such maxima are smooth and within a grid step of the sample (a narrow
+            # component, typical of a slow evader): a local parabolic ascent settles them; the
+            # others search between the ends of validity below.
+            gap = np.minimum(np.abs(x1[k] - x0[k]), np.abs(x2[k] - x1[k]))
+            xa, ok_a = _local_max(fun, k, x1[k], 0.25 * gap)
+            dxa = 1e-6 * gap
+            fa_ = fun(np.stack([xa - dxa, xa, xa + dxa], axis=1), k)
+            ok_a &= (fa_[:, 1] >= fa_[:, 0] - 1e-13 * np.abs(fa_[:, 1])) & (
+                fa_[:, 1] >= fa_[:, 2] - 1e-13 * np.abs(fa_[:, 1])
+            )
+            ok_a &= fa_[:, 1] >= f1[k]
+            xv[k[ok_a]] = xa[ok_a]
+            stationary[k[ok_a]] = True
+            ok_here[k[ok_a]] = True
+            k = k[~ok_a]
+        else:
+            k = np.zeros(0, dtype=np.int64)
+        if len(k):
             ik, bk = i[k], br[k]
 
             def side(valid, same, xn, x1=x1[k], ik=ik, bk=bk, seq=seq):
@@ -1361,9 +1479,23 @@ def _solve_block(d, v, e, r):
 
 
 def _solve_full(d, v, e, r):
-    """Third tier: the full search (see ``_full_search``)."""
+    """Third tier: the full search (see ``_full_search``).
+
+    A state where no candidate line meets the pursuer has a saturated component narrower than
+    the coarse grid of ``_Block`` (e.g. a pursuer on its cap flying just past the evader, which
+    must turn by a degree or two: the trajectories that do so are those thrusting within a
+    degree of the perpendicular to its velocity); it is searched again on a grid
+    ``_N_COARSE_RETRY / _N_COARSE`` times finer.
+    """
     blk = _Block(d, v, e, r)
-    return _full_search(blk, np.arange(blk.n))
+    out = _full_search(blk, np.arange(blk.n))
+    miss = np.nonzero(~np.isfinite(out[0]))[0]
+    if len(miss):
+        fine = _Block(d[miss], v[miss], e, r, n_coarse=_N_COARSE_RETRY)
+        again = _full_search(fine, np.arange(len(miss)))
+        for dst, src in zip(out, again, strict=True):
+            dst[miss] = src
+    return out
 
 
 def _full_search(blk, todo):
@@ -1417,12 +1549,12 @@ def _full_search(blk, todo):
             here = seq.phi[i, j]
             jn, same = seq.neighbours(i, j, step)
 
-            end = seq.boundary(i, br, here, np.where(same, seq.phi[i, jn], here))
+            end = seq.boundary(i, br, here, np.where(same, seq.neighbour_phi(i, j, jn, step), here))
             end = np.where(same, end, here)
             _, the_e, ok_e, _ = seq.evaluate(i, end, br)
             add_fold(rows, the_e, ok_e)
             jb, same_b = seq.neighbours(i, j, -step)
-            back = np.where(same_b & seq.ok[i, jb], seq.phi[i, jb], here)
+            back = np.where(same_b & seq.ok[i, jb], seq.neighbour_phi(i, j, jb, -step), here)
             lo, hi = np.minimum(back, end), np.maximum(back, end)
             ii, bb = i[:, None], br[:, None]
 

@@ -11,8 +11,10 @@ For each scenario the table gives the value ``V(x0)`` (point capture) from
 closed-loop capture times measured in the parallel environment (``dt`` 0.01 and 0.001, a small
 capture radius, since point capture is unobservable in discrete time) of three pairings: Nash vs
 Nash, Nash pursuer vs pure evasion, pure pursuit vs Nash evader. The Nash side is run both as the
-paper's figures were made (planned once at reset, then followed: ``nash_open_loop``) and re-planned
-at every step (``nash``). The paper's Table I stands beside each number.
+paper's figures were made (planned once at reset, then followed: ``nash_open_loop``), re-planned
+at every step as the paper wrote it (``nash_paper``) and, for the pursuer, this project's
+re-planning pursuer (``nash``; its evader is the paper's re-planned one). The paper's Table I
+stands beside each number.
 """
 
 from __future__ import annotations
@@ -38,7 +40,12 @@ PAIRINGS: tuple[tuple[str, str, str], ...] = (
     ("nash_vs_pure_evasion", "{nash}", "pure_evasion"),
     ("pure_pursuit_vs_nash", "pure_pursuit", "{nash}"),
 )
-NASH_MODES = ("nash_open_loop", "nash")
+NASH_MODES = ("nash_open_loop", "nash_paper", "nash")
+_MODE_LABELS = {
+    "nash_open_loop": "planned at reset",
+    "nash_paper": "re-planned (paper)",
+    "nash": "re-planned (ours: P intercepts)",
+}
 
 
 @dataclass(frozen=True)
@@ -115,7 +122,7 @@ def _note(row: Row, max_time: float) -> str:
         return "the plan made at reset for the Nash evader misses an evader that goes elsewhere"
     if math.isinf(row.capture_time):
         return "no capture: the re-planning pursuer settles behind the evader (PAPER_NOTES item 2)"
-    if row.pairing == "nash_vs_nash" and row.nash_mode == "nash":
+    if row.pairing == "nash_vs_nash" and row.nash_mode != "nash_open_loop":
         return "re-planning is not time-consistent: the evader gains on a new line (items 1, 4)"
     return f"differs by {diff:+.3f} s"
 
@@ -129,7 +136,7 @@ def format_table(rows: Sequence[Row], max_time: float, markdown: bool = False) -
             [
                 row.scenario,
                 row.pairing.replace("_", " "),
-                "planned at reset" if row.nash_mode == "nash_open_loop" else "re-planned",
+                _MODE_LABELS[row.nash_mode],
                 f"{row.dt:g}",
                 f"{row.value:.4f}",
                 _fmt(row.capture_time),

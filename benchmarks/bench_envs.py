@@ -5,6 +5,7 @@ Usage::
     python benchmarks/bench_envs.py            # the full table (a few minutes)
     python benchmarks/bench_envs.py --quick    # fewer and shorter runs (about a minute)
     python benchmarks/bench_envs.py --only vector vmas   # rows whose name contains a word
+    python benchmarks/bench_envs.py --profile  # CPU time per part of a vector env step, N = 65536
 
 Each row is timed ``--repeats`` times after one warm-up run; the table gives the median rate and
 the min and max over the repeats. Rates count env-steps (one step of one game; a batched step of
@@ -26,7 +27,10 @@ the min and max over the repeats. Rates count env-steps (one step of one game; a
 
 Batched envs are timed in their steady state (after a warm-up that brings the pursuers to their
 speed cap, where the motion is costlier); the single-game envs' warm-up run does the same.
-Timings share the machine with whatever else runs on it: compare rows of one run.
+Timings share the machine with whatever else runs on it: compare rows of one run. On a shared
+machine ``--clock cpu`` times by the process's CPU time (all its threads, so torch's too)
+instead of the wall clock, which removes most of the time-slicing noise (not the cache and memory
+contention). The last line gives the vector env at N = 65536 as a fraction of the ceiling.
 """
 
 from __future__ import annotations
@@ -372,15 +376,87 @@ CASES = (
 )
 
 
-def measure(run: Callable[[], int], repeats: int) -> tuple[float, float, float]:
+CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
+
+
+def measure(
+    run: Callable[[], int], repeats: int, clock: Callable[[], float] = time.perf_counter
+) -> tuple[float, float, float]:
     """(median, min, max) rate of ``run`` over ``repeats`` timed calls after one warm-up."""
     run()
     rates = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = clock()
         units = run()
-        rates.append(units / (time.perf_counter() - start))
+        rates.append(units / (clock() - start))
     return float(np.median(rates)), min(rates), max(rates)
+
+
+# (label, function) rows of the --profile breakdown: cProfile's cumulative CPU time of each.
+PROFILE_ROWS = (
+    ("env.step", "vector_env.py", "step"),
+    ("  GameBatch.play", "vector_env.py", "play"),
+    ("    action checks (both)", "core.py", "checked_actions"),
+    ("    core.transition", "core.py", "transition"),
+    ("      per-block pass", "dynamics.py", "_advance_block"),
+    ("        projection (both)", "dynamics.py", "_project_into"),
+    ("        free phase, cap test", "dynamics.py", "_free_motion"),
+    ("      capped rows (all blocks)", "dynamics.py", "_finish_capped"),
+    ("        slide on the cap", "dynamics.py", "_slide"),
+    ("        crossing the cap", "dynamics.py", "_cross_cap"),
+    ("      capture search", "dynamics.py", "_capture"),
+    ("      state at capture", "dynamics.py", "propagate"),
+    ("    rewards", "core.py", "pursuer_reward"),
+    ("    opponent act", "policy.py", "act"),
+    ("  observations", "core.py", "observe_clipped"),
+    ("  auto-resets", "vector_env.py", "reset_rows"),
+    ("  infos", "vector_env.py", "_infos"),
+)
+
+
+def profile(quick: bool) -> None:
+    """CPU time per component of one vector env step (straight opponent, N = 65536, steady
+    state), from cProfile (its own overhead included, a few per cent), and the ceiling kernel
+    timed in the same process."""
+    import cProfile
+    import pstats
+
+    n = 65536
+    env = pe_env.PursuitEvasionVectorEnv(n, "pursuer", "straight")
+    env.reset(seed=0)
+    actions = _actions(np.random.default_rng(0), (n, 2), 4)
+    _warm_up(lambda k: env.step(actions[k % 4]), quick)
+    steps = 30 if quick else 100
+    profiler = cProfile.Profile(time.process_time)
+    profiler.enable()
+    for k in range(steps):
+        env.step(actions[k % 4])
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats  # type: ignore[attr-defined]
+    kernel = kernel_case(n, quick)
+    kernel()
+    start = time.process_time()
+    units = kernel()
+    ceiling = units / (time.process_time() - start)
+    total = None
+    print(f"{'component (CPU time per step)':<34} {'ms':>7} {'ns/env-step':>12} {'share':>6}")
+    for label, filename, function in PROFILE_ROWS:
+        cumulative = [
+            row[3]
+            for (path, _, name), row in stats.items()
+            if name == function and path.endswith(filename)
+        ]
+        seconds = sum(cumulative) / steps
+        total = total or seconds
+        print(
+            f"{label:<34} {seconds * 1e3:7.3f} {seconds / n * 1e9:12.1f} "
+            f"{100 * seconds / total:5.0f}%"
+        )
+    rate = n / total
+    print(
+        f"ceiling kernel, same process: {1e9 / ceiling:.1f} ns/env-step; env.step "
+        f"{_rate(rate)} env-steps/s = {100 * rate / ceiling:.1f}% of the ceiling ({_rate(ceiling)})"
+    )
 
 
 def _rate(value: float) -> str:
@@ -395,8 +471,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true", help="fewer and shorter runs")
     parser.add_argument("--repeats", type=int, default=None, help="timed runs per row (5; 3)")
     parser.add_argument("--only", nargs="+", default=None, help="rows whose name has a word")
+    parser.add_argument(
+        "--clock", choices=sorted(CLOCKS), default="wall", help="wall clock or CPU time (wall)"
+    )
+    parser.add_argument(
+        "--profile", action="store_true", help="CPU time per component of a vector env step"
+    )
     args = parser.parse_args(argv)
+    if args.profile:
+        profile(args.quick)
+        return
     repeats = args.repeats or (3 if args.quick else 5)
+    clock = CLOCKS[args.clock]
+    medians: dict[tuple[str, int], float] = {}
 
     threads = ""
     try:
@@ -407,7 +494,8 @@ def main(argv: list[str] | None = None) -> None:
         pass
     print(
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-        f"numpy {np.__version__}{threads}; median of {repeats} runs (min, max)"
+        f"numpy {np.__version__}{threads}; median of {repeats} runs (min, max), "
+        f"{args.clock} clock"
     )
     header = f"{'benchmark':<24} {'N':>6} {'median':>9} {'min':>9} {'max':>9}  {'unit':<12} note"
     print(header)
@@ -421,12 +509,17 @@ def main(argv: list[str] | None = None) -> None:
             except Skip as skip:
                 print(f"{case.name:<24} {n:>6} {'skipped':>9}  {skip}")
                 break
-            median, low, high = measure(run, 1 if case.unit == "samples/s" else repeats)
+            median, low, high = measure(run, 1 if case.unit == "samples/s" else repeats, clock)
+            medians[case.name, n] = median
             print(
                 f"{case.name:<24} {n:>6} {_rate(median):>9} {_rate(low):>9} {_rate(high):>9}  "
                 f"{case.unit:<12} {case.note}",
                 flush=True,
             )
+    vector = medians.get(("pe_env VectorEnv", 65536))
+    ceiling = medians.get(("NumPy kernel (ceiling)", 65536))
+    if vector and ceiling:
+        print(f"VectorEnv (straight) at N = 65536: {100 * vector / ceiling:.1f}% of the ceiling")
 
 
 if __name__ == "__main__":

@@ -1,9 +1,11 @@
-"""Benchmark of ``baselines.nash.solve``: a single state and batches of mixed-case states.
+"""Benchmark of ``baselines.nash.solve``: a single state, batches of mixed-case states, re-planning.
 
 Usage::
 
-    python benchmarks/bench_solver.py                  # sizes 1, 1000, 100000
+    python benchmarks/bench_solver.py                  # sizes 1, 1000, 100000 and re-planning
     python benchmarks/bench_solver.py --sizes 1 5000 --repeats 7 --params II
+    git show HEAD:baselines/nash.py > /tmp/nash_head.py
+    python benchmarks/bench_solver.py --compare /tmp/nash_head.py   # old and new, interleaved
 
 For each size the script times ``solve`` on a fixed batch (``--repeats`` runs, after one warm-up)
 and prints the median with the min and max, the throughput in states/s and the time per state.
@@ -12,17 +14,29 @@ The single-state figure is the median over ``--singles`` different states, each 
 around the pursuer, the pursuer's velocity uniform in its speed disk. With the default parameters
 (āP = 1, v̄P = 4, v̄E = 0.3, those of PAPER_NOTES items 3 and 5) half the states are case 1 and
 half case 2.
+
+Re-planning (``--replan N``): the states a policy that re-plans every step sees, i.e. a mixed batch
+advanced by one env step (``--dt``, default 0.01 s) under its own Nash controls (full thrust along
+θP*, with the speed cap; the evader along θE*), solved again. ``solve`` has no warm start (see
+docs/solver.md), so this is a cold solve of the advanced batch.
+
+``--compare PATH`` loads a second copy of the solver module from PATH and times it on the same
+inputs, alternating the two run by run, so both see the same machine load; it also prints the
+largest relative difference of their values.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import statistics
+import sys
 import time
 
 import numpy as np
 
-from baselines.nash import solve
+from baselines import nash
+from pe_env.dynamics import propagate
 from pe_env.params import SCENARIOS, GameParams
 
 PARAMS = {
@@ -48,14 +62,48 @@ def mixed_states(n: int, params: GameParams, seed: int) -> np.ndarray:
     return x
 
 
-def _time(fn, repeats: int) -> list[float]:
-    fn()  # warm-up
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
+def replan_states(n: int, params: GameParams, seed: int, dt: float) -> np.ndarray:
+    """A mixed batch advanced by one step of ``dt`` under its Nash controls."""
+    x = mixed_states(n, params, seed)
+    sol = nash.solve(x, params)
+    thrust = params.pursuer_max_accel * np.stack(
+        [np.cos(sol.pursuer_heading), np.sin(sol.pursuer_heading)], axis=1
+    )
+    run = params.evader_max_speed * np.stack(
+        [np.cos(sol.evader_heading), np.sin(sol.evader_heading)], axis=1
+    )
+    return np.ascontiguousarray(propagate(x, thrust, run, dt, params))
+
+
+def _load(path: str):
+    spec = importlib.util.spec_from_file_location("nash_compare", path)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"cannot load a solver module from {path}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["nash_compare"] = module  # dataclasses need the module registered
+    spec.loader.exec_module(module)
+    return module
+
+
+def _time(fns, repeats: int) -> list[list[float]]:
+    """Times of each function, alternating them run by run (one warm-up each)."""
+    for fn in fns:
         fn()
-        out.append(time.perf_counter() - t0)
+    out = [[] for _ in fns]
+    for _ in range(repeats):
+        for k, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            fn()
+            out[k].append(time.perf_counter() - t0)
     return out
+
+
+def _line(label: str, size: int, runs: list[float], extra: str = "") -> str:
+    med = statistics.median(runs)
+    return (
+        f"{label:<16s} {size:>7d}: median {med:8.4f} s  (min {min(runs):.4f}, max {max(runs):.4f})"
+        f"  {size / med:9.0f} states/s  {med / size * 1e6:8.2f} us/state{extra}"
+    )
 
 
 def main() -> None:
@@ -63,33 +111,50 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 1000, 100000])
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per batch size")
     ap.add_argument("--singles", type=int, default=50, help="states timed one by one")
+    ap.add_argument("--replan", type=int, default=65536, help="re-planning batch (0: skip)")
+    ap.add_argument("--dt", type=float, default=0.01, help="env step of the re-planning batch")
     ap.add_argument("--params", choices=sorted(PARAMS), default="mixed")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--compare", metavar="PATH", help="a second nash.py to time alongside")
     args = ap.parse_args()
     params = PARAMS[args.params]
+    impls = [("solve", nash)]
+    if args.compare:
+        impls.append(("compare", _load(args.compare)))
     print(f"params: {params}")
     for size in args.sizes:
         if size == 1:
             states = mixed_states(args.singles, params, args.seed)
-            per = []
+            per = [[] for _ in impls]
             for x in states:
-                per.append(statistics.median(_time(lambda x=x: solve(x, params), args.repeats)))
-            per.sort()
-            med = statistics.median(per)
-            print(
-                f"single state: median {med * 1e6:9.1f} us  (min {per[0] * 1e6:.1f}, "
-                f"max {per[-1] * 1e6:.1f}; {len(per)} states, median of {args.repeats} runs each)"
-            )
+                fns = [lambda x=x, m=m: m.solve(x, params) for _, m in impls]
+                for k, runs in enumerate(_time(fns, args.repeats)):
+                    per[k].append(statistics.median(runs))
+            for (label, _), times in zip(impls, per, strict=True):
+                times.sort()
+                print(
+                    f"{label:<16s} single state: median {statistics.median(times) * 1e6:9.1f} us"
+                    f"  (min {times[0] * 1e6:.1f}, max {times[-1] * 1e6:.1f}; {len(times)} "
+                    f"states, median of {args.repeats} runs each)"
+                )
             continue
-        states = mixed_states(size, params, args.seed)
-        cases = np.bincount(solve(states, params).case, minlength=3)[1:]
-        runs = _time(lambda states=states: solve(states, params), args.repeats)
-        med = statistics.median(runs)
-        print(
-            f"batch {size:>7d}: median {med:8.3f} s  (min {min(runs):.3f}, max {max(runs):.3f})  "
-            f"{size / med:9.0f} states/s  {med / size * 1e6:7.2f} us/state  "
-            f"cases 1/2: {cases[0]}/{cases[1]}"
-        )
+        _batch("batch", mixed_states(size, params, args.seed), impls, params, args.repeats)
+    if args.replan:
+        states = replan_states(args.replan, params, args.seed, args.dt)
+        _batch("re-plan", states, impls, params, args.repeats)
+
+
+def _batch(label, states, impls, params, repeats) -> None:
+    size = len(states)
+    values = [m.solve(states, params) for _, m in impls]
+    cases = np.bincount(values[0].case, minlength=3)[1:]
+    fns = [lambda m=m: m.solve(states, params) for _, m in impls]
+    for (name, _), runs in zip(impls, _time(fns, repeats), strict=True):
+        print(_line(f"{name} {label}", size, runs, f"  cases 1/2: {cases[0]}/{cases[1]}"))
+    if len(values) > 1:
+        a, b = values[0].capture_time, values[1].capture_time
+        rel = np.abs(a - b) / np.maximum(np.abs(b), 1e-300)
+        print(f"{'':<16s} largest relative difference of the values: {rel.max():.2e}")
 
 
 if __name__ == "__main__":

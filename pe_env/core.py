@@ -33,8 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from pe_env.dynamics import project_to_unit_disk
-from pe_env.dynamics import step as dynamics_step
+from pe_env.dynamics import _Controls
+from pe_env.dynamics import _step as _dynamics_step
 from pe_env.dynamics import step_one as dynamics_step_one
 from pe_env.params import GameParams
 
@@ -45,6 +45,7 @@ __all__ = [
     "OBSERVATION_SIZE",
     "Transition",
     "action_components",
+    "checked_actions",
     "default_max_distance",
     "horizon_steps",
     "initial_states",
@@ -85,6 +86,9 @@ docstring)."""
 
 # A given pursuer speed may exceed the cap by this relative amount (rounding in a caller's maths).
 _SPEED_TOLERANCE = 1e-9
+# Batches below this size take the plain paths of `observe_clipped` and `checked_actions` (their
+# fast paths for large batches cost a few extra NumPy calls).
+_SMALL_BATCH = 1024
 
 
 def horizon_steps(dt: float, max_time: float) -> int:
@@ -168,9 +172,34 @@ def observe_clipped(
         )
     states = np.asarray(states, dtype=np.float64)
     obs = np.empty((*states.shape[:-1], OBSERVATION_SIZE), dtype=np.float32)
-    # Column by column (contiguous for the column-major states of pe_env.dynamics), clipped in
-    # float64 like the tuple path: a clip with (4,) bounds on an (N, 4) array is 10x slower.
-    for j, component in enumerate(_relative(*np.moveaxis(states, -1, 0))):
+    components = np.moveaxis(states, -1, 0)  # contiguous for the column-major states of dynamics
+    if obs.size < _SMALL_BATCH:  # a clip per column is cheaper than the checks below
+        for j, component in enumerate(_relative(*components)):
+            obs[..., j] = np.clip(component, float(low[j]), float(high[j]))
+        return obs
+    # The components of `_relative`, each rounded to float32 as it is written (a float64 clip
+    # followed by rounding equals rounding followed by a float32 clip: the bounds are float32
+    # numbers and rounding is monotone). The clip is the identity on a column within its bounds,
+    # which one min/max over the whole array (or, for a column with other bounds, a min/max of
+    # its float64 component) shows at a fraction of the cost of clipping; else it is applied.
+    px, py, vx, vy, ex, ey = components
+    np.subtract(ex, px, out=obs[..., 0], casting="same_kind")
+    np.subtract(ey, py, out=obs[..., 1], casting="same_kind")
+    np.copyto(obs[..., 2], vx, casting="same_kind")
+    np.copyto(obs[..., 3], vy, casting="same_kind")
+    flat = obs.reshape(-1)
+    lowest, highest = flat.min(), flat.max()
+    low32 = np.asarray(low, dtype=np.float32)
+    high32 = np.asarray(high, dtype=np.float32)
+    relative = None
+    for j in range(OBSERVATION_SIZE):
+        if lowest >= low32[j] and highest <= high32[j]:
+            continue
+        if relative is None:
+            relative = _relative(*components)
+        component = relative[j]
+        if component.min() >= low32[j] and component.max() <= high32[j]:
+            continue
         obs[..., j] = np.clip(component, float(low[j]), float(high[j]))
     return obs
 
@@ -277,6 +306,27 @@ def validate_actions(actions: npt.ArrayLike, n: int, agent: str) -> FloatArray:
             f"{agent} action of env {row} must be finite (no NaN or inf), got {array[row].tolist()}"
         )
     return array
+
+
+def checked_actions(actions: npt.ArrayLike, n: int, agent: str) -> npt.NDArray[np.floating]:
+    """:func:`validate_actions` for the batched envs' hot path: the same checks and errors, but a
+    float32 or float64 ``(n, 2)`` array is returned as it is (no float64 copy; the step converts
+    it exactly as it projects it), after one summation shows that it is finite (a sum is finite
+    only if every term is; an overflowing sum of finite terms falls back to the full check)."""
+    if (
+        type(actions) is np.ndarray
+        and actions.shape == (n, 2)
+        and (actions.dtype == np.float32 or actions.dtype == np.float64)
+    ):
+        if n < _SMALL_BATCH:
+            if np.isfinite(actions).all():
+                return actions
+        else:
+            with np.errstate(all="ignore"):
+                total = float(np.add.reduce(actions, axis=None))
+            if math.isfinite(total):
+                return actions
+    return validate_actions(actions, n, agent)
 
 
 def _first_invalid(
@@ -392,15 +442,15 @@ def transition(
 ) -> Transition:
     """Play one step of ``dt`` with actions held constant, for (N, 6) states and (N, 2) actions
     in the env's unit-disk convention (see the module docstring)."""
-    thrust = params.pursuer_max_accel * project_to_unit_disk(
-        np.asarray(pursuer_actions, dtype=np.float64)
-    )
-    velocity = params.evader_max_speed * project_to_unit_disk(
-        np.asarray(evader_actions, dtype=np.float64)
-    )
-    result = dynamics_step(np.asarray(states, dtype=np.float64), thrust, velocity, dt, params)
+    # The projection (pe_env.dynamics.scaled_unit_disk) runs inside the step, block by block.
+    thrust = _Controls(pursuer_actions, params.pursuer_max_accel)
+    velocity = _Controls(evader_actions, params.evader_max_speed)
+    result = _dynamics_step(states, thrust, velocity, dt, params)
     captured = np.asarray(result.captured, dtype=bool)
-    elapsed = np.where(captured, result.capture_time, dt)
+    elapsed = np.full(captured.shape, float(dt))
+    rows = captured.nonzero()[0] if captured.any() else None
+    if rows is not None:
+        elapsed[rows] = result.capture_time[rows]
     return Transition(state=np.asarray(result.state), captured=captured, elapsed=elapsed)
 
 
@@ -451,7 +501,17 @@ def pursuer_reward(
     Elementwise: ``elapsed`` (float) and ``captured`` (bool) are Python scalars (one game) or
     NumPy arrays of equal shapes (a batch), and the result is of the same kind.
     """
-    return -elapsed + capture_bonus * captured
+    if type(elapsed) is float or not (
+        isinstance(elapsed, np.ndarray) and isinstance(captured, np.ndarray)
+    ):
+        return -elapsed + capture_bonus * captured
+    # The same sums without the (N,) temporaries: -elapsed + capture_bonus * False is -elapsed
+    # (elapsed > 0 there), and the captured rows get -elapsed + capture_bonus * True.
+    reward = np.negative(elapsed, dtype=np.float64)
+    if captured.any():
+        rows = captured.nonzero()[0]
+        reward[rows] = -elapsed[rows] + capture_bonus * captured[rows]
+    return reward
 
 
 def shaping_reward(

@@ -62,6 +62,7 @@ __all__ = [
     "project_to_unit_disk",
     "propagate",
     "pursuer_motion",
+    "scaled_unit_disk",
     "step",
     "step_one",
     "time_to_max_speed",
@@ -82,9 +83,10 @@ _SPEED_MARGIN = 2.0**-48
 _ON_CAP_REL = 2.0**-45
 _OVER_CAP_REL = 2.0**-49
 _TINY_THRUST = 1e-100  # |u| / v̄ below which a thrust counts as zero on the cap
-# Rows per block of the batched kernels: temporaries of 64 KiB stay in cache and on the heap
-# (larger ones are returned to the OS by glibc after use and page-fault again at every step).
-_CHUNK = 8192
+# Rows per block of the batched kernels. Measured at N = 65536 (benchmarks/bench_envs.py, CPU
+# time): 16384 rows (temporaries of 128 KiB) beat 8192 and 32768 by 10-20%; the per-call overhead
+# of the ufuncs falls with the block and the cache misses rise.
+_CHUNK = 16384
 
 
 # Capture search (see `step`). Stage 1, conservative advancement: iterations before a row is
@@ -165,12 +167,95 @@ def project_to_unit_disk(a: ArrayLike) -> FloatArray:
         float64 array of the same shape: ``a`` unchanged where ``|a| <= 1``, else ``a / |a|``
         (unit norm up to rounding).
     """
-    a = np.array(a, dtype=np.float64)
-    norm2 = a[..., 0] * a[..., 0] + a[..., 1] * a[..., 1]
-    # a / max(|a|, 1): a division by exactly 1 leaves the short vectors unchanged, bit for bit,
-    # and one pass over all rows is 4x faster than gathering and scattering the long ones.
-    a /= np.sqrt(np.maximum(norm2, 1.0))[..., None]
+    a = np.asarray(a)
+    if a.ndim == 0 or a.shape[-1] != 2:
+        raise ValueError(f"vectors must have shape (..., 2), got {a.shape}")
+    return np.ascontiguousarray(scaled_unit_disk(a.reshape(-1, 2), 1.0)).reshape(a.shape)
+
+
+def scaled_unit_disk(a: ArrayLike, scale: float) -> FloatArray:
+    """``scale * project_to_unit_disk(a)`` of ``(N, 2)`` vectors: the actions as physical controls.
+
+    The one implementation of the projection (:func:`project_to_unit_disk` calls it with
+    ``scale = 1``, and :func:`pe_env.core.transition` runs its kernel block by block inside the
+    step). ``a`` may be float32 (converted exactly, on the fly) or any real dtype. Returns a
+    column-major ``(N, 2)`` float64 array (each component contiguous, as :func:`step` reads it):
+    ``scale * (a / sqrt(max(|a|², 1)))``, whose division by exactly 1 leaves the short vectors
+    unchanged, bit for bit, and whose multiplication by ``scale = 1`` is skipped (it is exact).
+    """
+    a = _as_vectors(a)
+    out = np.empty((2, a.shape[0]))
+    scratch = np.empty(min(_CHUNK, a.shape[0]))
+    for lo in range(0, a.shape[0], _CHUNK):
+        hi = min(lo + _CHUNK, a.shape[0])
+        x, y, s = out[0, lo:hi], out[1, lo:hi], scratch[: hi - lo]
+        _project_into(a[lo:hi, 0], a[lo:hi, 1], float(scale), x, y, s)
+    return out.T
+
+
+def _as_vectors(a: ArrayLike) -> NDArray[np.floating]:
+    """``a`` as an ``(N, 2)`` float32 or float64 array (converted to float64 if of another type)."""
+    a = np.asarray(a)
+    if a.dtype != np.float64 and a.dtype != np.float32:
+        a = a.astype(np.float64)
+    if a.ndim != 2 or a.shape[1] != 2:
+        raise ValueError(f"vectors must have shape (N, 2), got {a.shape}")
     return a
+
+
+def _project_into(ax, ay, scale, x, y, s):
+    """``(x, y) = scale * (a / sqrt(max(|a|², 1)))`` for component arrays ``ax, ay`` (any stride,
+    float32 or float64) into float64 ``x, y``, in a few in-place passes (``s``: scratch)."""
+    if ax.dtype != np.float64:
+        # Exact conversion first: float64 loops on contiguous arrays beat casting ufuncs (2x).
+        np.copyto(x, ax)
+        np.copyto(y, ay)
+        ax, ay = x, y
+    np.multiply(ax, ax, out=s)
+    s += ay * ay  # |a|², as a0 * a0 + a1 * a1
+    np.maximum(s, 1.0, out=s)
+    np.sqrt(s, out=s)
+    np.divide(ax, s, out=x)
+    np.divide(ay, s, out=y)
+    if scale != 1.0:
+        x *= scale
+        y *= scale
+
+
+class _Controls:
+    """One agent's ``(N, 2)`` controls as `step` reads them: physical controls as given, or
+    actions projected onto the unit disk and scaled (:func:`scaled_unit_disk`) block by block
+    while the block is in cache, with the same kernel and hence the same bits."""
+
+    def __init__(self, a: ArrayLike, scale: float | None = None) -> None:
+        self.scale = None if scale is None else float(scale)
+        self.a = np.asarray(a, dtype=np.float64) if scale is None else _as_vectors(a)
+        self._buffer: FloatArray | None = None
+
+    def block(self, lo: int, hi: int) -> FloatArray:
+        """Rows ``lo:hi`` as a ``(2, hi - lo)`` array of contiguous components."""
+        if self.scale is None:
+            return _rows_of(self.a, lo, hi)
+        if self._buffer is None:
+            self._buffer = np.empty((3, min(_CHUNK, self.a.shape[0])))
+        out = self._buffer[:, : hi - lo]
+        _project_into(self.a[lo:hi, 0], self.a[lo:hi, 1], self.scale, *out)
+        return out[:2]
+
+    def rows(self, rows: NDArray[np.intp]) -> FloatArray:
+        """The physical controls of ``rows``, ``(len(rows), 2)``."""
+        if self.scale is None:
+            return self.a[rows]
+        return scaled_unit_disk(self.a[rows], self.scale)
+
+    def norm_bound(self) -> float:
+        """An upper bound of the controls' norms."""
+        if self.a.shape[0] == 0:
+            return 0.0
+        if self.scale is None:
+            return math.sqrt(2.0) * max(float(self.a.max()), -float(self.a.min()))
+        # A projected vector has norm 1 up to a few ulps (at most 1 where it was inside).
+        return abs(self.scale) * (1.0 + 1e-12)
 
 
 def time_to_max_speed(velocity: ArrayLike, thrust: ArrayLike, max_speed: float) -> FloatArray:
@@ -219,21 +304,29 @@ def _motion(px, py, vx, vy, ux, uy, t, vmax, out=None):
     sets ``np.errstate(all="ignore")``.
 
     Rows on the cap with outward thrust slide from the start; the others move freely (eq. (pt)),
-    and those whose speed crosses the cap before ``t`` slide after ``t_sat`` (eq. (tptp)).
+    and those whose speed crosses the cap before ``t`` slide after ``t_sat`` (eq. (tptp)). The
+    free phase is evaluated for every row (`_free_motion`); the rows that touch the cap are
+    redone (`_capped_rows`).
     """
+    n = px.size
     if out is None:
-        out = tuple(np.empty_like(px) for _ in range(4))
+        out = tuple(np.empty(n) for _ in range(4))
+    rows = _free_motion(px, py, vx, vy, ux, uy, t, vmax, out)
+    if rows.size:
+        _capped_rows(rows, px, py, vx, vy, ux, uy, t, vmax, out)
+    return out
+
+
+def _free_motion(px, py, vx, vy, ux, uy, t, vmax, out):
+    """The free phase of `_motion` for every row into ``out`` (a few in-place passes), and the
+    indices of the rows that may not be free: on the cap at the start, or above it at ``t``."""
+    n = px.size
     fpx, fpy, fvx, fvy = out
     vmax2 = vmax * vmax
-    # On the cap (up to the rounding margin) with u·v > 0: the slide from t = 0. The bound on
-    # u·v also keeps |u| > 1e-100 v̄ there (v̄/|u| must not overflow).
-    b = ux * vx + uy * vy
-    on = np.flatnonzero(
-        (vx * vx + vy * vy > vmax2 * (1.0 - _ON_CAP_REL)) & (b > _TINY_THRUST * vmax2)
-    )
-    n = px.size
-    if on.size == n:
-        return _slide(px, py, vx, vy, ux, uy, ux * ux + uy * uy, b, t, vmax, out)
+    s2 = np.multiply(vx, vx)
+    tmp = np.multiply(vy, vy)
+    s2 += tmp  # |v|²
+    special = np.greater(s2, vmax2 * (1.0 - _ON_CAP_REL))
     # Free phase over the whole interval, eq. (vpt) and eq. (pt): v0 + u t, p0 + (v0 + v(t)) t / 2.
     half_t = 0.5 * t
     np.multiply(ux, t, out=fvx)
@@ -246,20 +339,43 @@ def _motion(px, py, vx, vy, ux, uy, t, vmax, out=None):
     np.add(vy, fvy, out=fpy)
     fpy *= half_t
     fpy += py
-    if on.size:
+    np.multiply(fvx, fvx, out=s2)
+    np.multiply(fvy, fvy, out=tmp)
+    s2 += tmp  # the free-phase |v(t)|²
+    special |= np.greater(s2, vmax2 * (1.0 - _OVER_CAP_REL), out=np.empty(n, dtype=bool))
+    return special.nonzero()[0]
+
+
+def _capped_rows(rows, px, py, vx, vy, ux, uy, t, vmax, out):
+    """`_motion` of the ``rows`` flagged by `_free_motion` (``out`` holds their free phase).
+
+    On the cap (up to the rounding margin) with u·v > 0: the slide from t = 0 (the bound on u·v
+    also keeps |u| > 1e-100 v̄ there: v̄/|u| must not overflow). Else, the free-phase speed² is a
+    convex function of t that starts <= v̄², so it is above v̄² at t exactly when the cap was
+    reached before t: those rows slide after t_sat (`_cross_cap`). The others stay free.
+    """
+    fpx, fpy, fvx, fvy = out
+    vmax2 = vmax * vmax
+    rvx, rvy, rux, ruy = vx[rows], vy[rows], ux[rows], uy[rows]
+    b = rux * rvx + ruy * rvy  # u·v
+    sliding = (rvx * rvx + rvy * rvy > vmax2 * (1.0 - _ON_CAP_REL)) & (b > _TINY_THRUST * vmax2)
+    if rows.size == px.size and sliding.all():
+        _slide(px, py, vx, vy, ux, uy, ux * ux + uy * uy, b, t, vmax, out)
+        return
+    k = sliding.nonzero()[0]
+    if k.size:
+        on = rows[k]
         tt = t[on] if isinstance(t, np.ndarray) else t
-        ox, oy = ux[on], uy[on]
+        ox, oy = rux[k], ruy[k]
         fpx[on], fpy[on], fvx[on], fvy[on] = _slide(
-            px[on], py[on], vx[on], vy[on], ox, oy, ox * ox + oy * oy, b[on], tt, vmax
+            px[on], py[on], rvx[k], rvy[k], ox, oy, ox * ox + oy * oy, b[k], tt, vmax
         )
-    # The free-phase speed² is a convex function of t that starts <= v̄², so it is above v̄² at t
-    # exactly when the cap was reached before t: those rows slide after t_sat.
-    crossing = fvx * fvx + fvy * fvy > vmax2 * (1.0 - _OVER_CAP_REL)
-    crossing[on] = False
-    crossing = np.flatnonzero(crossing)
-    if crossing.size:
-        _cross_cap(crossing, px, py, vx, vy, ux, uy, t, vmax, out)
-    return out
+    if k.size < rows.size:
+        other = rows[(~sliding).nonzero()[0]]
+        gx, gy = fvx[other], fvy[other]
+        crossing = other[(gx * gx + gy * gy > vmax2 * (1.0 - _OVER_CAP_REL)).nonzero()[0]]
+        if crossing.size:
+            _cross_cap(crossing, px, py, vx, vy, ux, uy, t, vmax, out)
 
 
 def _cross_cap(rows, px, py, vx, vy, ux, uy, t, vmax, out):
@@ -441,16 +557,57 @@ def _prepare(state: ArrayLike, thrust: ArrayLike, evader_velocity: ArrayLike, t:
     return state, u, w, n, t
 
 
-def _advance_block(state, u, w, t, lo, hi, vmax, out_t):
-    """Rows ``lo:hi`` advanced by ``t`` into ``out_t[:, lo:hi]`` (``out_t`` is ``(6, N)``)."""
+def _advance_block(state, u, w, t, lo, hi, vmax, out_t, deferred=None):
+    """Rows ``lo:hi`` advanced by ``t`` into ``out_t[:, lo:hi]`` (``out_t`` is ``(6, N)``;
+    ``u`` and ``w`` are `_Controls`). With a list ``deferred``, the rows that touch the cap, if
+    they are few (under a quarter of a block), get only their free phase here: their data is
+    appended, to be finished with those of other blocks (`_finish_capped`) in calls of thousands
+    of rows, not hundreds (the NumPy calls' overhead would dominate)."""
     tb = t[lo:hi] if isinstance(t, np.ndarray) else t
     px, py, vx, vy, ex, ey = _rows_of(state, lo, hi)
-    ux, uy = _rows_of(u, lo, hi)
-    wx, wy = _rows_of(w, lo, hi)
-    _motion(px, py, vx, vy, ux, uy, tb, vmax, out=tuple(out_t[j, lo:hi] for j in range(4)))
-    np.add(ex, wx * tb, out=out_t[4, lo:hi])  # eq. (et)
-    np.add(ey, wy * tb, out=out_t[5, lo:hi])
+    ux, uy = u.block(lo, hi)
+    out = tuple(out_t[j, lo:hi] for j in range(4))
+    if deferred is None:
+        _motion(px, py, vx, vy, ux, uy, tb, vmax, out=out)
+    else:
+        rows = _free_motion(px, py, vx, vy, ux, uy, tb, vmax, out)
+        if rows.size >= _CHUNK // 4:  # enough rows for efficient calls: finish them now
+            _capped_rows(rows, px, py, vx, vy, ux, uy, tb, vmax, out)
+        elif rows.size:  # gathered now, while the block is in cache
+            deferred.append((rows + lo, *(c[rows] for c in (px, py, vx, vy, ux, uy, *out))))
+    wx, wy = w.block(lo, hi)
+    ox, oy = out_t[4, lo:hi], out_t[5, lo:hi]
+    np.multiply(wx, tb, out=ox)  # eq. (et)
+    ox += ex
+    np.multiply(wy, tb, out=oy)
+    oy += ey
     return tb, px, py, ex, ey
+
+
+def _finish_capped(t, vmax, out_t, deferred):
+    """`_capped_rows` of the rows deferred by `_advance_block`: the blocks' rows are merged into
+    batches of at most `_CHUNK` rows (so that no temporary outgrows those of the blocks)."""
+    batch, size = [], 0
+    for piece in deferred:
+        if batch and size + piece[0].size > _CHUNK:
+            _finish_batch(t, vmax, out_t, batch)
+            batch, size = [], 0
+        batch.append(piece)
+        size += piece[0].size
+    if batch:
+        _finish_batch(t, vmax, out_t, batch)
+
+
+def _finish_batch(t, vmax, out_t, pieces):
+    if len(pieces) == 1:
+        rows, *parts = pieces[0]
+    else:
+        rows, *parts = (np.concatenate(columns) for columns in zip(*pieces, strict=True))
+    tt = t[rows] if isinstance(t, np.ndarray) else t
+    fixed = parts[6:]  # their free phase, replaced by their motion
+    _capped_rows(np.arange(rows.size), *parts[:6], tt, vmax, fixed)
+    for j in range(4):
+        out_t[j, rows] = fixed[j]
 
 
 def propagate(
@@ -473,6 +630,7 @@ def propagate(
         ``(N, 6)`` float64 state at time ``t`` (column-major).
     """
     state, u, w, n, t = _prepare(state, thrust, evader_velocity, t)
+    u, w = _Controls(u), _Controls(w)
     out_t = np.empty((6, n))
     vmax = float(params.pursuer_max_speed)
     with np.errstate(all="ignore"):
@@ -545,7 +703,31 @@ def step(
     above, a set of measure zero) may be reported either way. With ``r = 0`` (point capture) a
     row is captured when the agents pass within that tolerance of each other, e.g. head-on.
     """
-    state, u, w, n, dt = _prepare(state, thrust, evader_velocity, dt)
+    return _step(state, _Controls(thrust), _Controls(evader_velocity), dt, params)
+
+
+def _prepare_step(state, u, w, dt):
+    state = np.asarray(state, dtype=np.float64)
+    if state.ndim != 2 or state.shape[1] != 6:
+        raise ValueError(f"state must have shape (N, 6), got {state.shape}")
+    n = state.shape[0]
+    if u.a.shape != (n, 2) or w.a.shape != (n, 2):
+        raise ValueError(
+            f"thrust and evader_velocity must have shape ({n}, 2) to match state, got "
+            f"{u.a.shape} and {w.a.shape}"
+        )
+    dt = np.asarray(dt, dtype=np.float64)
+    if dt.ndim:
+        dt = np.ascontiguousarray(np.broadcast_to(dt, (n,)))
+    else:
+        dt = float(dt)
+    return state, n, dt
+
+
+def _step(state, u, w, dt, params):
+    """:func:`step` with the controls as `_Controls` (physical, or actions projected in the loop:
+    :func:`pe_env.core.transition`)."""
+    state, n, dt = _prepare_step(state, u, w, dt)
     vmax = float(params.pursuer_max_speed)
     r = float(params.capture_radius)
     vmax_margin = vmax * (1.0 + 1e-12)  # stored speeds are <= v̄ up to rounding
@@ -553,24 +735,34 @@ def step(
     near = []
     captured = np.zeros(n, dtype=bool)
     capture_time = np.full(n, np.nan)
-    # |w| <= √2 max|w_i| (a cheap bound over the whole batch, for the early-out).
-    w_bound = math.sqrt(2.0) * float(np.abs(w).max()) if n else 0.0
+    # A bound of |w| over the whole batch, for the early-out.
+    w_bound = w.norm_bound()
+    # Several blocks: the rows that touch the cap are finished together after the loop.
+    deferred = [] if n > _CHUNK else None
     with np.errstate(all="ignore"):
         for lo in range(0, n, _CHUNK):
             hi = min(lo + _CHUNK, n)
-            tb, px, py, ex, ey = _advance_block(state, u, w, dt, lo, hi, vmax, out_t)
+            tb, px, py, ex, ey = _advance_block(state, u, w, dt, lo, hi, vmax, out_t, deferred)
             # Crude lower bound of the distance over the step: |d'| <= |vP| + |w| <= v̄ + max|w|.
             reach = r + (vmax_margin + w_bound) * tb
-            dx = ex - px
-            dy = ey - py
-            near.append(np.flatnonzero(dx * dx + dy * dy <= reach * reach) + lo)
+            dx = np.subtract(ex, px)
+            dy = np.subtract(ey, py)
+            dx *= dx
+            dy *= dy
+            dx += dy  # |d0|²
+            close = np.less_equal(dx, reach * reach)
+            if close.any():
+                near.append(close.nonzero()[0] + lo)
+        if deferred:
+            _finish_capped(dt, vmax, out_t, deferred)
         rows = np.concatenate(near) if near else np.zeros(0, dtype=np.intp)
         if rows.size:
-            _capture(state, u, w, dt, out_t, rows, vmax, r, captured, capture_time)
+            _capture(state, u.rows(rows), w.rows(rows), dt, out_t, rows, vmax, r, captured,
+                     capture_time)  # fmt: skip
     out = out_t.T
     if np.any(captured):
         rows = np.flatnonzero(captured)
-        out[rows] = propagate(state[rows], u[rows], w[rows], capture_time[rows], params)
+        out[rows] = propagate(state[rows], u.rows(rows), w.rows(rows), capture_time[rows], params)
     return StepResult(state=out, captured=captured, capture_time=capture_time)
 
 
@@ -623,11 +815,12 @@ def step_one(
 
 
 def _capture(state, u, w, dt, out_t, rows, vmax, r, captured, capture_time):
-    """Resolve the candidate ``rows`` of `step`: inside at 0, chord test on ``[0, dt]``, search."""
+    """Resolve the candidate ``rows`` of `step` (``u``, ``w``: their ``(len(rows), 2)`` controls):
+    inside at 0, chord test on ``[0, dt]``, search."""
     s = state[rows]
     px, py, vx, vy, ex, ey = (np.ascontiguousarray(s[:, j]) for j in range(6))
-    ux, uy = u[rows, 0], u[rows, 1]
-    wx, wy = w[rows, 0], w[rows, 1]
+    ux, uy = np.ascontiguousarray(u[:, 0]), np.ascontiguousarray(u[:, 1])
+    wx, wy = np.ascontiguousarray(w[:, 0]), np.ascontiguousarray(w[:, 1])
     t_end = dt[rows] if isinstance(dt, np.ndarray) else np.full(rows.size, dt)
     d0x, d0y = ex - px, ey - py
     d1x, d1y = out_t[4, rows] - out_t[0, rows], out_t[5, rows] - out_t[1, rows]

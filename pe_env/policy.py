@@ -14,9 +14,12 @@ name                  pursuer                          evader
 ``"nash_open_loop"``  ``NashPursuerOpenLoop``          ``NashEvaderOpenLoop``
 ``"pure_pursuit"``    ``PurePursuit``                  --
 ``"pure_evasion"``    --                               ``PureEvasion``
+``"guidance"``        ``InterceptGuidance``            --
+``"nash_paper"``      ``PaperNashPursuer``             ``NashEvader``
 ====================  ===============================  ===============================
 
-The last four are ``baselines.policies:<class>`` strings, imported the first time they are used.
+``"nash_paper_open_loop"`` is an alias of ``"nash_open_loop"``. All but the first two are
+``"baselines.<module>:<class>"`` strings, imported the first time they are used.
 """
 
 from __future__ import annotations
@@ -272,5 +275,14 @@ register_opponent(
     "baselines.policies:NashPursuerOpenLoop",
     "baselines.policies:NashEvaderOpenLoop",
 )
+register_opponent(
+    "nash_paper", "baselines.policies:PaperNashPursuer", "baselines.policies:NashEvader"
+)
+register_opponent(
+    "nash_paper_open_loop",
+    "baselines.policies:NashPursuerOpenLoop",
+    "baselines.policies:NashEvaderOpenLoop",
+)
 register_opponent("pure_pursuit", "baselines.policies:PurePursuit", None)
 register_opponent("pure_evasion", None, "baselines.policies:PureEvasion")
+register_opponent("guidance", "baselines.guidance:InterceptGuidance", None)

@@ -1,8 +1,16 @@
-"""Play one game between two policies in the parallel environment and record it.
+"""Play games between two policies and record them.
 
-This is the one rollout loop that the Table I command, the figures and the evaluation scripts use:
-both policies act from the environment's raw state (``penv.state()``), the environment integrates
-the game exactly and reports the continuous capture time.
+Two loops over the one physics (:func:`pe_env.core.transition` and its scalar twin):
+
+* :func:`rollout` plays one game in the parallel environment, as a user of the env would; the
+  Table I command and the figures use it.
+* :func:`batch_rollout` plays ``N`` games at once on ``(N, 6)`` arrays, calling each policy once
+  per step on the whole batch. Closed-loop experiments with the Nash solver (a few ms per single
+  state, ~20k states/s in a batch) must be batched; the closed-loop and exploitability studies
+  (``baselines.closed_loop``, ``baselines.exploit``) use it. Both give the same capture times, bit
+  for bit, for the same game (``tests/test_closed_loop.py``).
+
+Both report the continuous capture time (the env integrates the game exactly inside a step).
 """
 
 from __future__ import annotations
@@ -15,7 +23,7 @@ import numpy.typing as npt
 
 from pe_env.params import GameParams
 
-__all__ = ["Episode", "rollout"]
+__all__ = ["BatchEpisodes", "Episode", "batch_rollout", "rollout"]
 
 
 @dataclass(frozen=True)
@@ -91,4 +99,98 @@ def rollout(
         captured=math.isfinite(capture_time),
         times=np.asarray(times),
         states=np.asarray(states),
+    )
+
+
+@dataclass(frozen=True)
+class BatchEpisodes:
+    """``N`` recorded games.
+
+    Attributes:
+        capture_time: (N,) float64, continuous time of first contact, ``inf`` where the evader was
+            not captured by ``max_time``.
+        captured: (N,) bool.
+        final_state: (N, 6) float64, the state at capture (or at the time limit).
+        steps: number of control steps played (the longest game's).
+        states: (steps + 1, N, 6) float64 states at every step (a captured row stays at its
+            capture state), or None unless ``record=True``.
+    """
+
+    capture_time: npt.NDArray[np.float64]
+    captured: npt.NDArray[np.bool_]
+    final_state: npt.NDArray[np.float64]
+    steps: int
+    states: npt.NDArray[np.float64] | None = None
+
+
+def batch_rollout(
+    params: GameParams,
+    pursuer,
+    evader,
+    initial_states: npt.ArrayLike,
+    dt: float = 0.01,
+    max_time: float = 60.0,
+    record: bool = False,
+) -> BatchEpisodes:
+    """Play ``N`` games at once from ``(N, 6)`` initial states until capture or ``max_time``.
+
+    Each step calls ``pursuer.act`` and ``evader.act`` once on the whole ``(N, 6)`` batch (the
+    rows already captured included, frozen at their capture state, their actions ignored), then
+    :func:`pe_env.core.transition`. The policies' ``reset`` is called once with the initial
+    states. Row ``i`` plays the same game as ``rollout(..., initial_states[i])`` would for
+    policies that act row by row (the same floats, so the same capture time).
+
+    Args:
+        params: the game's bounds (the capture radius decides capture).
+        pursuer, evader: :class:`pe_env.policy.Policy` objects acting on ``(N, 6)`` batches, or
+            registered opponent names (built with ``dt``).
+        initial_states: (N, 6) or (6,) raw states: finite, ``|vP| <= v̄P``, not yet captured.
+        dt: control period (each action is held for ``dt``); max_time: the time limit.
+        record: keep every state (``(steps + 1, N, 6)``, memory ``48 N steps`` bytes).
+    """
+    from pe_env import core
+    from pe_env.policy import make_policy
+
+    if not (np.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt must be a positive finite number, got {dt!r}")
+    if not (np.isfinite(max_time) and max_time > 0.0):
+        raise ValueError(f"max_time must be a positive finite number, got {max_time!r}")
+    batch = np.asarray(initial_states, dtype=np.float64)
+    if batch.ndim == 1:
+        batch = batch[None]
+    if batch.ndim != 2 or batch.shape[1] != 6 or len(batch) == 0:
+        raise ValueError(f"initial_states must have shape (N, 6) or (6,), got {batch.shape}")
+    n = len(batch)
+    states = core.validate_states(batch, n, params, np.inf, max_time)
+    pursuer = make_policy(pursuer, "pursuer", params, dt=dt)
+    evader = make_policy(evader, "evader", params, dt=dt)
+    pursuer.reset(states.copy())
+    evader.reset(states.copy())
+    max_steps = core.horizon_steps(dt, max_time)
+    time = np.zeros(n)
+    live = np.ones(n, dtype=bool)
+    capture_time = np.full(n, np.inf)
+    history = [states.copy()] if record else None
+    steps = 0
+    while steps < max_steps and live.any():
+        view = states.copy()
+        view.flags.writeable = False
+        u = np.asarray(pursuer.act(view), dtype=np.float64).reshape(n, 2)
+        w = np.asarray(evader.act(view), dtype=np.float64).reshape(n, 2)
+        rows = np.flatnonzero(live)
+        step = core.transition(states[rows], u[rows], w[rows], dt, params)
+        states[rows] = step.state
+        time[rows] += step.elapsed
+        caught = rows[step.captured]
+        capture_time[caught] = time[caught]
+        live[caught] = False
+        steps += 1
+        if history is not None:
+            history.append(states.copy())
+    return BatchEpisodes(
+        capture_time=capture_time,
+        captured=np.isfinite(capture_time),
+        final_state=states,
+        steps=steps,
+        states=np.stack(history) if history is not None else None,
     )

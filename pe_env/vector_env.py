@@ -193,8 +193,8 @@ class GameBatch:
         action raises ``ValueError`` and changes nothing.
         """
         n = self.num_envs
-        actions = core.validate_actions(actions, n, self.role)
-        opponent_actions = core.validate_actions(
+        actions = core.checked_actions(actions, n, self.role)
+        opponent_actions = core.checked_actions(
             self.opponent.act(self._read_only(self.states)),
             n,
             f"{self.opponent_role} (opponent policy)",
@@ -212,7 +212,9 @@ class GameBatch:
         self.states = result.state
         self.steps += 1
         self.time += elapsed
-        self.capture_time[captured] = self.time[captured]
+        if captured.any():
+            rows = captured.nonzero()[0]
+            self.capture_time[rows] = self.time[rows]
         truncated = core.is_truncated(self.steps, captured, self.max_steps)
         return (reward if self.role == "pursuer" else -reward), captured, truncated
 
@@ -253,6 +255,9 @@ class GameBatch:
         view = array.view()
         view.flags.writeable = False
         return view
+
+
+_NO_ROWS = np.zeros(0, dtype=np.intp)
 
 
 def _seeds(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
@@ -406,7 +411,7 @@ class PursuitEvasionVectorEnv(gym.vector.VectorEnv):
                 "reset(options={'reset_mask': mask}) (autoreset_mode is DISABLED)"
             )
         games = self.games
-        restart = np.flatnonzero(self._ended)
+        restart = self._ended.nonzero()[0] if self._ended.any() else _NO_ROWS
         rewards, terminated, truncated = games.play(actions)
         if self.autoreset_mode is AutoresetMode.NEXT_STEP and restart.size:
             games.reset_rows(restart)

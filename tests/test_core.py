@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pe_env import GameParams, core
+from pe_env import GameParams, core, dynamics
 
 PARAMS = GameParams(pursuer_max_accel=1.5, pursuer_max_speed=2.0, evader_max_speed=0.5)
 LOW, HIGH = core.observation_bounds(PARAMS, 12.0)
@@ -118,3 +118,89 @@ def test_initial_states_are_row_independent_and_match_one_draw_per_generator():
     one_by_one = np.concatenate([core.sample_initial_states(r, PARAMS, 1) for r in rngs])
     draws = np.concatenate([np.random.default_rng(seed).random((1, 4)) for seed in range(5)])
     np.testing.assert_array_equal(core.initial_states(draws, PARAMS), one_by_one)
+
+
+def _large_batch(seed: int, dt: float):
+    """More rows than one block of the kernels (pe_env.dynamics._CHUNK), with float32 actions:
+    pursuers on the cap (sliding, or crossing it within the step), evaders within a step of
+    capture, actions beyond the disk and zero thrust."""
+    n = 2 * dynamics._CHUNK + 77
+    states, pursuer, evader = _random_games(n, seed, dt)
+    return states, pursuer.astype(np.float32), evader.astype(np.float32)
+
+
+@pytest.mark.parametrize("dt", [0.01, 0.3])
+def test_transition_of_a_large_batch_is_row_by_row_and_the_two_step_paths_agree(dt):
+    """The projection runs block by block inside the step and the capped rows of all blocks are
+    finished together: the result is still that of each game alone (transition_one), bit for bit,
+    and that of dynamics.step on the projected controls."""
+    states, pursuer, evader = _large_batch(3, dt)
+    batch = core.transition(states, pursuer, evader, dt, PARAMS)
+    accel, speed = PARAMS.pursuer_max_accel, PARAMS.evader_max_speed
+    thrust = accel * dynamics.project_to_unit_disk(pursuer.astype(np.float64))
+    velocity = speed * dynamics.project_to_unit_disk(evader.astype(np.float64))
+    reference = dynamics.step(states, thrust, velocity, dt, PARAMS)
+    np.testing.assert_array_equal(batch.state, reference.state)
+    np.testing.assert_array_equal(batch.captured, reference.captured)
+    np.testing.assert_array_equal(batch.elapsed, np.where(reference.captured,
+                                                          reference.capture_time, dt))  # fmt: skip
+    speed_now = np.hypot(states[:, 2], states[:, 3])
+    assert (speed_now >= PARAMS.pursuer_max_speed * (1 - 1e-12)).mean() > 0.3
+    assert 50 < batch.captured.sum() < len(states) - 50
+    rng = np.random.default_rng(0)
+    rows = np.union1d(rng.choice(len(states), 300, replace=False), np.flatnonzero(batch.captured))
+    rows = np.union1d(rows, np.arange(dynamics._CHUNK - 3, dynamics._CHUNK + 3))
+    for i in rows[:: max(1, len(rows) // 600)]:
+        state, captured, elapsed = core.transition_one(
+            tuple(states[i].tolist()),
+            tuple(pursuer[i].tolist()),
+            tuple(evader[i].tolist()),
+            dt,
+            PARAMS,
+        )
+        assert np.array(state).view(np.int64).tolist() == batch.state[i].view(np.int64).tolist()
+        assert captured == batch.captured[i] and elapsed == batch.elapsed[i]
+
+
+def test_checked_actions_pass_arrays_through_and_reject_what_validate_actions_rejects():
+    for dtype in (np.float32, np.float64):
+        actions = np.random.default_rng(0).uniform(-2, 2, (5, 2)).astype(dtype)
+        assert core.checked_actions(actions, 5, "pursuer") is actions
+    # A finite batch whose sum overflows still passes (through the full check).
+    huge = np.full((4, 2), 3e38, np.float32)
+    np.testing.assert_array_equal(core.checked_actions(huge, 4, "pursuer"), huge)
+    np.testing.assert_array_equal(core.checked_actions([[1, 2]], 1, "pursuer"), [[1.0, 2.0]])
+    for bad, match in (
+        (np.array([[0.0, 1.0], [np.nan, 0.0]], np.float32), "action of env 1 must be finite"),
+        (np.array([[np.inf, 0.0], [0.0, -np.inf]]), "action of env 0 must be finite"),
+        (np.zeros((2, 3)), r"shape \(2, 2\)"),
+        (np.zeros((3, 2)), r"shape \(2, 2\)"),
+    ):
+        with pytest.raises(ValueError, match=f"evader.*{match}"):
+            core.checked_actions(bad, 2, "evader")
+
+
+def test_observe_clipped_of_a_batch_clips_exactly_the_columns_out_of_bounds():
+    """The batched observation skips the clip where a min/max shows it is the identity: it
+    equals clipping in float64 and rounding, bit for bit, with values in and out of bounds."""
+    rng = np.random.default_rng(1)
+    states = rng.uniform(-5.0, 5.0, (3000, 6))
+    states[:, 2:4] = rng.uniform(-1.4, 1.4, (3000, 2))
+    high = np.float32(HIGH[2])
+    cases = {
+        "inside": states,
+        "dx beyond": states.copy(),
+        "v a hair above": states.copy(),
+        "v at float32 bound": states.copy(),
+        "nan": states.copy(),
+    }
+    cases["dx beyond"][7, 4] = 40.0
+    cases["v a hair above"][11, 3] = -np.nextafter(float(high), np.inf) * (1 + 1e-7)
+    cases["v at float32 bound"][13, 2] = float(high)
+    cases["nan"][17, 5] = np.nan
+    for name, s in cases.items():
+        for layout in (s, np.asfortranarray(s)):
+            got = core.observe_clipped(layout, LOW, HIGH)
+            want = np.clip(core.observe(s), LOW, HIGH).astype(np.float32)
+            np.testing.assert_array_equal(got, want, err_msg=name)
+    assert core.observe_clipped(np.zeros((0, 6)), LOW, HIGH).shape == (0, 4)

@@ -14,11 +14,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
+from pe_env import dynamics
 from pe_env.dynamics import (
     StepResult,
     project_to_unit_disk,
     propagate,
     pursuer_motion,
+    scaled_unit_disk,
     step,
     step_one,
     time_to_max_speed,
@@ -422,3 +424,68 @@ def test_step_one_on_degenerate_rows_and_captures() -> None:
         (0.0, 0.0, 1.0, 0.0, 0.1, 0.0), (1.0, 0.0), (0.0, 0.0), 0.1, params
     )
     assert captured and 0.0 < capture_time < 0.1
+
+
+# --- blocks of the batched kernels ---------------------------------------------------------------
+
+
+def test_scaled_unit_disk_is_the_projection_times_the_scale_bit_for_bit() -> None:
+    rng = np.random.default_rng(2)
+    n = dynamics._CHUNK + 33  # two blocks
+    a = rng.standard_normal((n, 2)) * rng.choice([1e-3, 0.5, 1.0, 3.0], (n, 1))
+    a[:4] = [[1.0, 0.0], [0.6, 0.8], [3.0, -4.0], [-0.0, 0.0]]
+    for values in (a, a.astype(np.float32), np.ascontiguousarray(a.T).T):
+        wide = values.astype(np.float64)
+        norm = np.sqrt(np.maximum(wide[:, 0] * wide[:, 0] + wide[:, 1] * wide[:, 1], 1.0))
+        unit = wide / norm[:, None]
+        np.testing.assert_array_equal(project_to_unit_disk(values), unit)
+        for scale in (1.0, 0.5, 1.7):
+            got = scaled_unit_disk(values, scale)
+            assert got.shape == (n, 2) and got.dtype == np.float64 and got.flags.f_contiguous
+            assert _bits(got) == _bits(scale * unit)
+    np.testing.assert_array_equal(project_to_unit_disk(a[:6].reshape(3, 2, 2)),
+                                  project_to_unit_disk(a[:6]).reshape(3, 2, 2))  # fmt: skip
+    with pytest.raises(ValueError, match=r"shape \(N, 2\)"):
+        scaled_unit_disk(np.zeros((3, 3)), 1.0)
+    with pytest.raises(ValueError, match=r"shape \(\.\.\., 2\)"):
+        project_to_unit_disk(np.zeros(3))
+
+
+def test_a_batch_of_several_blocks_is_its_slices_bit_for_bit() -> None:
+    """Rows that touch the cap are finished for the whole batch after the blocks' free phases;
+    the result of each row is still that of any slice holding it (and of step_one)."""
+    rng = np.random.default_rng(5)
+    n = 2 * dynamics._CHUNK + 101
+    params = GameParams(1.0, VMAX, 0.5, 0.1)
+    heading = rng.uniform(-math.pi, math.pi, n)
+    speed = np.where(rng.random(n) < 0.6, VMAX, rng.uniform(0.0, VMAX, n))
+    speed[rng.random(n) < 0.1] = VMAX * (1 - 1e-15)  # on the cap up to rounding
+    state = np.zeros((n, 6))
+    state[:, 0:2] = rng.uniform(-5.0, 5.0, (n, 2))
+    state[:, 2] = speed * np.cos(heading)
+    state[:, 3] = speed * np.sin(heading)
+    bearing = rng.uniform(-math.pi, math.pi, n)
+    gap = np.where(rng.random(n) < 0.2, rng.uniform(0.1, 0.2, n), rng.uniform(0.2, 20.0, n))
+    state[:, 4] = state[:, 0] + gap * np.cos(bearing)
+    state[:, 5] = state[:, 1] + gap * np.sin(bearing)
+    u = project_to_unit_disk(rng.uniform(-1.5, 1.5, (n, 2)))
+    u[rng.random(n) < 0.05] = 0.0
+    w = 0.5 * project_to_unit_disk(rng.uniform(-1.5, 1.5, (n, 2)))
+    dt = 0.05
+    result = step(state, u, w, dt, params)
+    assert 20 < result.captured.sum() < n // 4
+    for lo in range(0, n, 1999):
+        piece = step(state[lo : lo + 1999], u[lo : lo + 1999], w[lo : lo + 1999], dt, params)
+        assert _bits(piece.state) == _bits(result.state[lo : lo + 1999])
+        assert _bits(piece.capture_time) == _bits(result.capture_time[lo : lo + 1999])
+    sample = rng.choice(n, 400, replace=False).tolist()
+    for i in [*np.flatnonzero(result.captured)[:20].tolist(), *sample, dynamics._CHUNK, n - 1]:
+        got, captured, capture_time = step_one(
+            tuple(state[i].tolist()), tuple(u[i].tolist()), tuple(w[i].tolist()), dt, params
+        )
+        assert _bits(got) == _bits(result.state[i]) and captured == result.captured[i]
+        assert _bits([capture_time]) == _bits(result.capture_time[i : i + 1])
+    np.testing.assert_array_equal(
+        propagate(state, u, w, np.where(result.captured, result.capture_time, dt), params),
+        result.state,
+    )

@@ -160,6 +160,69 @@ def test_paper_counterexamples_match_brute_force():
     assert abs(got[1] - 0.9789) < 1e-3
 
 
+# Case-2 states whose top of Z lies in a saturated component narrower than the 48-heading grid
+# (āP = 1, v̄P = 4, v̄E = 0.3); an earlier search between the ends of validity certified a lower
+# local maximum there (7.7816 and 4.0383 s).
+NARROW = np.array(
+    [
+        [0.0, 0.0, 3.707860358551979, 1.371683864598739, 0.9783784083389573, 7.353597443702191],
+        [0.0, 0.0, -0.03317730760936712, 0.9319193511775045, -6.990724978641583, 2.594694839414307],
+    ]
+)
+
+
+def test_narrow_saturated_component_matches_brute_force():
+    ref = [r.value for r in brute_force_value(NARROW, NOTES_PARAMS)]
+    sol = solve(NARROW, NOTES_PARAMS)
+    np.testing.assert_allclose(sol.capture_time, ref, rtol=REL_TOL)
+    assert np.all(sol.case == 2)
+    # The brute force gives 7.81793 and 4.04204.
+    np.testing.assert_allclose(sol.capture_time, [7.81793, 4.04204], atol=1e-5)
+
+
+# States one env step (0.01 s) into a Nash-vs-Nash run (āP = 1, v̄P = 4, v̄E = 0.3) whose best
+# saturated grid sample is the last of the periodic 48-heading grid: the search for the ends of
+# its component went the long way round the circle from the seam, and a lower point was certified
+# (7.927, 5.614 and 6.528 s; the brute force gives 8.1615, 5.6582 and 6.5319).
+SEAM = np.array(
+    [
+        [0.037981652835163263, -0.011815017878792102, 3.7932137824955205, -1.1808070666106736,
+         0.48506084669584004, -5.3402659341710947],
+        [0.015575946610265252, -0.0053127103176849721, 1.5526723924899581, -0.53039281058114074,
+         -5.3880324080391908, -1.1618874575007043],
+        [0.024991413243615063, -0.0086532593346009753, 2.4941698207295282, -0.86479287470421362,
+         -2.9688818015286844, -3.8175637587478222],
+    ]
+)  # fmt: skip
+
+
+def test_component_across_the_grid_seam_matches_brute_force():
+    ref = [r.value for r in brute_force_value(SEAM, NOTES_PARAMS)]
+    np.testing.assert_allclose(solve(SEAM, NOTES_PARAMS).capture_time, ref, rtol=REL_TOL)
+
+
+# Scenario I bounds, pursuer on (or within 2e-9 of) its cap flying 2-4° past the evader: straight
+# coasting misses E's disk, and the trajectories that turn enough thrust within a degree or two of
+# the perpendicular to the velocity, a component the 40-heading coarse grid missed (V was -inf).
+CAP_PAST = np.array(
+    [
+        [-34.31751574221702, -62.35083574986271, 8.085023995705425, 5.884928800662545,
+         16.917335614869437, -19.83422869262339],
+        [76.51585021793605, 8.954893073598935, -8.972155927995836, -4.415927762512561,
+         24.862904293857504, -20.264752645745563],
+        [-20.591083340016624, 69.68997805153118, -5.947661266031825, -8.038987814366264,
+         -78.46023197276457, 0.532047592002101],
+    ]
+)  # fmt: skip
+
+
+def test_capped_pursuer_flying_past_the_evader_matches_brute_force():
+    ref = [r.value for r in brute_force_value(CAP_PAST, P_I)]
+    sol = solve(CAP_PAST, P_I)
+    assert np.all(np.isfinite(sol.capture_time)) and np.all(np.isfinite(sol.capture_point))
+    np.testing.assert_allclose(sol.capture_time, ref, rtol=REL_TOL)
+
+
 @pytest.mark.parametrize(("name", "expected", "case"), [("I", 2.437, 1), ("II", 5.407, 2)])
 def test_paper_values(name, expected, case):
     sc = SCENARIOS[name]

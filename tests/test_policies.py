@@ -11,6 +11,7 @@ from baselines.policies import (
     NashEvaderOpenLoop,
     NashPursuer,
     NashPursuerOpenLoop,
+    PaperNashPursuer,
     PureEvasion,
     PurePursuit,
 )
@@ -19,7 +20,15 @@ from pe_env.policy import make_policy
 from pe_env.rollout import rollout
 
 PARAMS = GameParams(pursuer_max_accel=1.0, pursuer_max_speed=2.0, evader_max_speed=0.5)
-ALL = (NashPursuer, NashEvader, NashPursuerOpenLoop, NashEvaderOpenLoop, PurePursuit, PureEvasion)
+ALL = (
+    NashPursuer,
+    PaperNashPursuer,
+    NashEvader,
+    NashPursuerOpenLoop,
+    NashEvaderOpenLoop,
+    PurePursuit,
+    PureEvasion,
+)
 
 
 def _random_states(n: int, seed: int = 0) -> np.ndarray:
@@ -71,7 +80,7 @@ def test_nash_actions_follow_the_solver_headings():
     np.testing.assert_allclose(
         np.arctan2(evader[:, 1], evader[:, 0]), sol.evader_heading, atol=1e-9
     )
-    pursuer = NashPursuer(PARAMS).act(states)
+    pursuer = PaperNashPursuer(PARAMS).act(states)
     thrusting = np.linalg.norm(pursuer, axis=1) > 0
     # Re-planned: full thrust along theta_P*, except in case 2 once the plan is at the cap.
     np.testing.assert_allclose(
@@ -107,10 +116,18 @@ def test_open_loop_mask_replans_only_selected_rows():
     np.testing.assert_allclose(after[0], NashEvader(PARAMS).act(moved[0]), atol=1e-12)
 
 
-@pytest.mark.parametrize("name", ["nash", "nash_open_loop"])
-def test_opponent_names_resolve_to_baselines(name):
-    assert isinstance(make_policy(name, "pursuer", PARAMS), (NashPursuer, NashPursuerOpenLoop))
-    assert isinstance(make_policy(name, "evader", PARAMS), (NashEvader, NashEvaderOpenLoop))
+@pytest.mark.parametrize(
+    ("name", "pursuer_cls", "evader_cls"),
+    [
+        ("nash", NashPursuer, NashEvader),
+        ("nash_open_loop", NashPursuerOpenLoop, NashEvaderOpenLoop),
+        ("nash_paper", PaperNashPursuer, NashEvader),
+        ("nash_paper_open_loop", NashPursuerOpenLoop, NashEvaderOpenLoop),
+    ],
+)
+def test_opponent_names_resolve_to_baselines(name, pursuer_cls, evader_cls):
+    assert type(make_policy(name, "pursuer", PARAMS)) is pursuer_cls
+    assert type(make_policy(name, "evader", PARAMS)) is evader_cls
     assert isinstance(make_policy("pure_pursuit", "pursuer", PARAMS), PurePursuit)
     assert isinstance(make_policy("pure_evasion", "evader", PARAMS), PureEvasion)
 
@@ -125,3 +142,59 @@ def test_open_loop_nash_vs_nash_ends_at_the_value(scenario):
     episode = rollout(params, "nash_open_loop", "nash_open_loop", sc.initial_state, dt=dt)
     assert episode.captured
     assert abs(episode.capture_time - value) <= 2 * dt
+
+
+def test_nash_pursuer_plans_with_nash_then_intercepts_the_observed_course():
+    """First step: the paper's heading; then the bang-coast interception of the evader's line."""
+    from baselines.policies import first_reach
+
+    dt = 0.01
+    states = _random_states(8, seed=3)
+    pursuer = NashPursuer(PARAMS, dt=dt, smoothing=0.0)
+    pursuer.reset(states)
+    first = pursuer.act(states)
+    np.testing.assert_allclose(first, PaperNashPursuer(PARAMS, dt=dt).act(states), atol=1e-12)
+    velocity = PARAMS.evader_max_speed * np.array([0.6, -0.8])
+    moved = states.copy()
+    moved[:, 4:6] += velocity * dt
+    thrust = pursuer.act(moved)
+    time, heading = first_reach(moved, np.tile(velocity, (8, 1)), PARAMS)
+    np.testing.assert_allclose(
+        np.angle(np.exp(1j * (np.arctan2(thrust[:, 1], thrust[:, 0]) - heading))), 0.0, atol=1e-9
+    )
+    # The interception is a genuine one: where the evader will be, the pursuer can be then.
+    assert np.all(time > 0)
+
+
+def test_first_reach_agrees_with_the_solver_at_the_nash_heading():
+    """Against the Nash line itself the earliest interception is the value, on the Nash heading."""
+    from baselines.policies import first_reach
+
+    states = _random_states(64, seed=4)
+    sol = solve(states, PARAMS)
+    velocity = PARAMS.evader_max_speed * np.stack(
+        [np.cos(sol.evader_heading), np.sin(sol.evader_heading)], axis=1
+    )
+    time, heading = first_reach(states, velocity, PARAMS)
+    np.testing.assert_allclose(time, sol.capture_time, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (heading - sol.pursuer_heading))), 0, atol=1e-7)
+
+
+def test_nash_pursuer_mask_forgets_only_selected_rows():
+    dt = 0.01
+    states = _random_states(3, seed=5)
+    pursuer = NashPursuer(PARAMS, dt=dt)
+    pursuer.reset(states)
+    pursuer.act(states)
+    moved = states.copy()
+    moved[:, 4] += 0.004
+    pursuer.reset(moved, mask=np.array([False, True, False]))
+    thrust = pursuer.act(moved)
+    # Row 1 starts over (the Nash heading), rows 0 and 2 intercept their evader's course.
+    np.testing.assert_allclose(thrust[1], PaperNashPursuer(PARAMS, dt=dt).act(moved[1]), atol=1e-12)
+    assert not np.allclose(thrust[0], PaperNashPursuer(PARAMS, dt=dt).act(moved[0]), atol=1e-6)
+
+
+def test_nash_pursuer_rejects_bad_smoothing():
+    with pytest.raises(ValueError, match="smoothing"):
+        NashPursuer(PARAMS, dt=0.01, smoothing=-1.0)

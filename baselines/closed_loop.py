@@ -1,0 +1,251 @@
+"""Closed-loop studies of the Nash policies: open loop exact, re-planning measured, capture always.
+
+Usage::
+
+    python -m baselines.closed_loop                 # everything (a few minutes on 2 cores)
+    python -m baselines.closed_loop --states 100 --seed 0 --only nash-vs-nash
+    python -m baselines.closed_loop --only suite --pursuers nash nash_paper
+
+* ``nash-vs-nash``: from the states of :func:`study_states` (half under Scenario I's bounds,
+  half under Scenario II's), open-loop Nash vs open-loop Nash (``T - V(x0)``, should be within
+  ``2 dt``) and the distribution of ``T / V(x0)`` when the evader re-plans (``nash`` evader)
+  against the paper's re-planned pursuer (``nash_paper``) and ours (``nash``).
+* ``suite``: capture time over V(x0) of each pursuer against every evader of
+  :func:`evader_suite`, from Scenarios I and II and the random set.
+
+Every experiment is one :func:`pe_env.rollout.batch_rollout` per (pursuer, evader kind), all the
+states of the experiment in one batch.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from baselines.exploit import RANDOM_PARAMS, ScheduledEvader, random_states
+from baselines.nash import solve
+from baselines.policies import NashEvaderOpenLoop
+from pe_env.params import SCENARIOS, GameParams
+from pe_env.policy import Policy, RandomPolicy
+from pe_env.rollout import batch_rollout
+
+__all__ = ["SUITE", "evader_suite", "main", "study_states", "suite_capture_times"]
+
+FloatArray = npt.NDArray[np.float64]
+
+_STRAIGHT_HEADINGS = 16
+# Late turns of the Nash evader: (fraction of V(x0) at which it turns, turn angle in degrees).
+_LATE_TURNS = ((0.6, 90.0), (0.6, -90.0), (0.8, 90.0), (0.8, 180.0), (0.9, 135.0))
+
+SUITE = (
+    "straight lines",
+    "pure evasion",
+    "Nash open loop",
+    "Nash re-planned",
+    "Nash then late turn",
+    "random",
+)
+"""The evader kinds of :func:`evader_suite`."""
+
+
+class _Stack:
+    """``copies`` evader policies side by side: rows ``[k n, (k+1) n)`` are played by policy
+    ``k``, for a batch made of ``copies`` copies of ``n`` states."""
+
+    role = "evader"
+
+    def __init__(self, policies: Sequence[Policy]) -> None:
+        self.policies = list(policies)
+
+    def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
+        batch = np.asarray(states)
+        n = len(batch) // len(self.policies)
+        for k, policy in enumerate(self.policies):
+            policy.reset(batch[k * n : (k + 1) * n])
+
+    def act(self, states: npt.ArrayLike) -> FloatArray:
+        batch = np.asarray(states)
+        n = len(batch) // len(self.policies)
+        return np.concatenate(
+            [p.act(batch[k * n : (k + 1) * n]) for k, p in enumerate(self.policies)]
+        )
+
+
+def evader_suite(
+    states: FloatArray, params: GameParams, dt: float, seed: int = 0
+) -> dict[str, tuple[int, Callable[[], Policy]]]:
+    """The evaders every pursuer must capture, for ``states`` (N, 6).
+
+    Returns ``{kind: (copies, factory)}``: the factory builds an evader for a batch of ``copies``
+    copies of ``states`` (``np.tile(states, (copies, 1))``):
+
+    * "straight lines": full speed along 16 headings about the initial line of sight P -> E;
+    * "pure evasion", "Nash open loop" (θE*(x0) held), "Nash re-planned" (``nash``);
+    * "Nash then late turn": θE*(x0) until a fraction of V(x0), then a turn by an angle
+      (:data:`_LATE_TURNS`: 90° either way at 0.6 V, 90° and 180° at 0.8 V, 135° at 0.9 V);
+    * "random": actions uniform in the unit disk (seeded).
+    """
+    n = len(states)
+    sol = solve(states, params.replace(capture_radius=0.0))
+    value = np.atleast_1d(sol.capture_time)
+    the = np.atleast_1d(sol.evader_heading)
+    los = np.arctan2(states[:, 5] - states[:, 1], states[:, 4] - states[:, 0])
+    k = _STRAIGHT_HEADINGS
+    straight = np.concatenate([los + 2.0 * np.pi * j / k for j in range(k)])[:, None]
+    turn_t = np.concatenate([f * value for f, _ in _LATE_TURNS])[:, None]
+    turn_h = np.concatenate(
+        [np.stack([the, the + math.radians(deg)], axis=1) for _, deg in _LATE_TURNS]
+    )
+    return {
+        "straight lines": (k, lambda: ScheduledEvader(params, dt, np.zeros((n * k, 0)), straight)),
+        "pure evasion": (1, lambda: "pure_evasion"),
+        "Nash open loop": (1, lambda: NashEvaderOpenLoop(params, dt)),
+        "Nash re-planned": (1, lambda: "nash"),
+        "Nash then late turn": (
+            len(_LATE_TURNS),
+            lambda: ScheduledEvader(params, dt, turn_t, turn_h),
+        ),
+        "random": (1, lambda: RandomPolicy(params, seed=seed)),
+    }
+
+
+def suite_capture_times(
+    pursuer: str | Policy,
+    states: npt.ArrayLike,
+    params: GameParams,
+    dt: float = 0.01,
+    max_time: float = 30.0,
+    kinds: Sequence[str] = SUITE,
+) -> dict[str, FloatArray]:
+    """Capture times of ``pursuer`` against each evader kind of :func:`evader_suite`:
+    ``{kind: (copies, N)}`` seconds (``inf``: no capture within ``max_time``)."""
+    batch = np.atleast_2d(np.asarray(states, dtype=np.float64))
+    suite = evader_suite(batch, params, dt)
+    out = {}
+    for kind in kinds:
+        copies, factory = suite[kind]
+        episodes = batch_rollout(
+            params, pursuer, factory(), np.tile(batch, (copies, 1)), dt=dt, max_time=max_time
+        )
+        out[kind] = episodes.capture_time.reshape(copies, len(batch))
+    return out
+
+
+def _fmt(x: float) -> str:
+    return "inf" if math.isinf(x) else f"{x:.3f}"
+
+
+def study_states(n: int, seed: int = 0) -> list[tuple[str, GameParams, FloatArray]]:
+    """The closed-loop study's initial states: ``n // 2`` from the default distribution
+    (:func:`baselines.exploit.random_states`: P at the origin with speed uniform in [0, v̄P]
+    along a uniform direction, E uniform in distance [1, 10] and bearing) under Scenario I's
+    bounds (v̄P = 10: almost all case 1) and ``n - n // 2`` under Scenario II's (v̄P = 2: almost
+    all case 2), from ``seed`` and ``seed + 1``. Capture radius 0 (callers set theirs)."""
+    return [
+        (
+            "Scenario I bounds",
+            SCENARIOS["I"].params,
+            random_states(n // 2, seed, SCENARIOS["I"].params),
+        ),
+        ("Scenario II bounds", RANDOM_PARAMS, random_states(n - n // 2, seed + 1, RANDOM_PARAMS)),
+    ]
+
+
+def _nash_vs_nash(n: int, seed: int, capture_radius: float, dt: float, max_time: float) -> None:
+    print("| bounds | pursuer | evader | captured | T/V min | 10% | median | 90% | max |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    notes = []
+    for label, params, states in study_states(n, seed):
+        params = params.replace(capture_radius=capture_radius)
+        sol = solve(states, params.replace(capture_radius=0.0))
+        value = np.atleast_1d(sol.capture_time)
+        cases = np.atleast_1d(sol.case)
+        ol = batch_rollout(params, "nash_open_loop", "nash_open_loop", states, dt, max_time)
+        err = ol.capture_time - value
+        notes.append(
+            f"{label}: {len(states)} states (case 1: {np.sum(cases == 1)}, case 2: "
+            f"{np.sum(cases == 2)}), V(x0) {value.min():.2f}-{value.max():.2f} s; open loop vs "
+            f"open loop T - V in [{err.min():+.4f}, {err.max():+.4f}] s (2 dt = {2 * dt:g})"
+        )
+        for pursuer, evader in (
+            ("nash_paper", "nash"),
+            ("nash", "nash"),
+            ("nash_open_loop", "nash"),
+            ("nash", "nash_open_loop"),
+        ):
+            ep = batch_rollout(params, pursuer, evader, states, dt, max_time)
+            ratio = ep.capture_time / value
+            q = np.percentile(ratio, [0, 10, 50, 90, 100], method="nearest")
+            print(
+                f"| {label} | {pursuer} | {evader} | {ep.captured.sum()}/{len(states)} | "
+                + " | ".join(_fmt(x) for x in q)
+                + " |",
+                flush=True,
+            )
+    print(f"dt {dt:g}, capture radius {capture_radius:g}, max_time {max_time:g} s")
+    for note in notes:
+        print(note)
+
+
+def _suite_table(
+    cases: Sequence[tuple[str, GameParams, FloatArray]],
+    pursuers: Sequence[str],
+    dt: float,
+    max_time: float,
+) -> None:
+    print(f"max (median) T / V(x0) against each evader kind; dt {dt:g}, max_time {max_time:g} s")
+    print("| states | pursuer | " + " | ".join(SUITE) + " |")
+    print("|---|---|" + "---|" * len(SUITE))
+    for label, params, states in cases:
+        value = np.atleast_1d(solve(states, params.replace(capture_radius=0.0)).capture_time)
+        for pursuer in pursuers:
+            times = suite_capture_times(pursuer, states, params, dt, max_time)
+            cells = []
+            for kind in SUITE:
+                ratio = times[kind] / value
+                cells.append(f"{_fmt(ratio.max())} ({_fmt(float(np.median(ratio)))})")
+            print(f"| {label} | {pursuer} | " + " | ".join(cells) + " |", flush=True)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.closed_loop", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("--only", choices=["nash-vs-nash", "suite"], default=None)
+    parser.add_argument("--states", type=int, default=100, help="random states (nash-vs-nash)")
+    parser.add_argument("--suite-states", type=int, default=8, help="random states (suite)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--dt", type=float, default=0.01)
+    parser.add_argument("--capture-radius", type=float, default=0.01)
+    parser.add_argument("--max-time", type=float, default=30.0)
+    parser.add_argument("--pursuers", nargs="*", default=["nash", "nash_paper"])
+    args = parser.parse_args(argv)
+    r = args.capture_radius
+    if args.only in (None, "nash-vs-nash"):
+        _nash_vs_nash(args.states, args.seed, r, args.dt, args.max_time)
+    if args.only in (None, "suite"):
+        cases = [
+            (
+                f"Scenario {s}",
+                SCENARIOS[s].params.replace(capture_radius=r),
+                SCENARIOS[s].initial_state[None],
+            )
+            for s in ("I", "II")
+        ]
+        cases.append(
+            (
+                f"random ({args.suite_states}, seed {args.seed})",
+                RANDOM_PARAMS.replace(capture_radius=r),
+                random_states(args.suite_states, args.seed),
+            )
+        )
+        _suite_table(cases, args.pursuers, args.dt, args.max_time)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

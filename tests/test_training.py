@@ -1,0 +1,363 @@
+"""PPO training and evaluation: tiny end-to-end runs of the real scripts, checkpoints, resume,
+signals, the corrupt-checkpoint error, and the evaluation rollout against pe_env.rollout."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from baselines.guidance import InterceptGuidance, intercept_point
+from baselines.nash import value
+from pe_env import GameParams, core
+from pe_env.rollout import rollout
+from training import evaluate, train
+from training.common import (
+    CheckpointError,
+    PPOPolicy,
+    checkpoint_paths,
+    load_ppo,
+    play_batch,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+PARAMS = GameParams()
+# A tiny configuration: 8 envs, 5 s episodes, validation on 6 states every 1024 steps.
+TINY = [
+    "n_envs=8",
+    "n_timesteps=3072",
+    "env_kwargs.max_time=5.0",
+    "ppo.n_steps=128",
+    "ppo.batch_size=256",
+    "ppo.n_epochs=1",
+    "eval.freq=1024",
+    "eval.n_states=6",
+    "eval.max_time=5.0",
+    "checkpoint.freq=1024",
+    "checkpoint.keep=2",
+]
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    run_dir = tmp_path_factory.mktemp("run") / "pursuer"
+    rc = train.main(
+        [
+            "--role",
+            "pursuer",
+            "--seed",
+            "3",
+            "--run-dir",
+            str(run_dir),
+            "--no-progress",
+            "--set",
+            *TINY,
+        ]
+    )
+    assert rc == 0
+    return run_dir
+
+
+def test_tiny_run_writes_everything(tiny_run: Path) -> None:
+    meta = json.loads((tiny_run / "run.json").read_text())
+    assert meta["seed"] == 3 and meta["role"] == "pursuer"
+    assert meta["num_timesteps"] == 3072
+    assert meta["config"]["n_envs"] == 8  # the override is recorded
+    # the last K=2 periodic checkpoints only, named by their timestep
+    assert [p.name for p in checkpoint_paths(tiny_run)] == [
+        "ckpt_0000002048.zip",
+        "ckpt_0000003072.zip",
+    ]
+    for name in ("best.zip", "final.zip"):
+        assert load_ppo(tiny_run / name).num_timesteps > 0
+    with open(tiny_run / "curve.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["timesteps"]) for r in rows] == [1024, 2048, 3072]
+    for row in rows:
+        assert 0.0 <= float(row["capture_rate"]) <= 1.0
+        assert float(row["ratio_mean"]) > 0.0
+    assert any((tiny_run / "tb").rglob("events.out.tfevents.*"))
+
+
+def test_shipped_models_load_against_default_envs() -> None:
+    import gymnasium as gym
+
+    for role, env_id in (("pursuer", "pe_env/Pursuer-v0"), ("evader", "pe_env/Evader-v0")):
+        path = ROOT / "training" / "pretrained" / f"{role}_ppo.zip"
+        if not path.exists():
+            pytest.skip(f"{path} not shipped")
+        env = gym.make(env_id)
+        model = load_ppo(path, env=env)  # SB3 checks the spaces against the env's
+        obs, _ = env.reset(seed=0)
+        action, _ = model.predict(obs, deterministic=True)
+        assert env.action_space.contains(action.astype(np.float32))
+
+
+def test_resume_continues_counter_and_schedule(tiny_run: Path, tmp_path: Path) -> None:
+    import shutil
+
+    run_dir = tmp_path / "resumed"
+    shutil.copytree(tiny_run, run_dir)
+    (run_dir / "final.zip").unlink()
+    before = load_ppo(run_dir / "ckpt_0000002048.zip")
+    assert before.num_timesteps == 2048
+    rc = train.main(
+        [
+            "--resume",
+            str(run_dir / "ckpt_0000002048.zip"),
+            "--no-progress",
+            "--set",
+            "n_timesteps=4096",
+        ]
+    )
+    assert rc == 0
+    after = load_ppo(run_dir / "final.zip")
+    assert after.num_timesteps == 4096
+    # the linear schedule went on from 2048/4096 to the end: the last update's progress was
+    # 1 - 4096/4096 = 0, and the rate there is the schedule's end value
+    assert after._current_progress_remaining == pytest.approx(0.0, abs=1e-9)
+    assert after.lr_schedule(0.5) == pytest.approx(0.5 * 3e-4)
+    with open(run_dir / "curve.csv") as f:
+        steps = [int(r["timesteps"]) for r in csv.DictReader(f)]
+    assert steps == [1024, 2048, 3072, 3072, 4096]  # the old curve kept, the resumed one appended
+
+
+def test_corrupt_checkpoint_gives_clear_error(tiny_run: Path, tmp_path: Path) -> None:
+    good = tiny_run / "ckpt_0000003072.zip"
+    bad = tmp_path / "ckpt_0000003072.zip"
+    data = good.read_bytes()
+    bad.write_bytes(data[: len(data) // 2])  # truncated mid-write
+    with pytest.raises(CheckpointError, match="truncated or corrupt"):
+        load_ppo(bad)
+    garbage = tmp_path / "garbage.zip"
+    garbage.write_bytes(b"not a zip at all")
+    with pytest.raises(CheckpointError, match="truncated or corrupt"):
+        load_ppo(garbage)
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load_ppo(tmp_path / "missing.zip")
+    # through the command: exit code 2, nothing written beside the bad file
+    (tmp_path / "run.json").write_text((tiny_run / "run.json").read_text())
+    listing = sorted(p.name for p in tmp_path.iterdir())
+    assert train.main(["--resume", str(bad), "--no-progress"]) == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == listing
+
+
+def test_sigterm_saves_a_checkpoint(tmp_path: Path) -> None:
+    run_dir = tmp_path / "sig"
+    overrides = [s for s in TINY if not s.startswith("n_timesteps")]
+    overrides += ["n_timesteps=10000000", "shaping=none"]
+    cmd = [sys.executable, "-m", "training.train", "--run-dir", str(run_dir), "--no-progress"]
+    proc = subprocess.Popen(
+        [*cmd, "--set", *overrides], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while not (run_dir / "curve.csv").exists():  # training is under way
+            assert proc.poll() is None, proc.stdout.read().decode()
+            assert time.monotonic() < deadline, "training did not start within 60 s"
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, out.decode()
+    latest = checkpoint_paths(run_dir)[-1]
+    model = load_ppo(latest)
+    assert 1024 <= model.num_timesteps < 10_000_000
+    assert latest.name == f"ckpt_{model.num_timesteps:010d}.zip"
+    assert not (run_dir / "final.zip").exists()
+    assert not [p for p in run_dir.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_self_play_alternates(tmp_path: Path) -> None:
+    from training import curves
+
+    run_dir = tmp_path / "sp"
+    overrides = [s for s in TINY if not s.startswith("eval.freq")] + [
+        "eval.freq=100000",
+        "shaping=none",
+    ]
+    rc = train.main(
+        ["--self-play", "--rounds", "1", "--round-steps", "1024", "--run-dir", str(run_dir),
+         "--no-progress", "--set", *overrides]
+    )  # fmt: skip
+    assert rc == 0
+    for role in ("pursuer", "evader"):
+        assert load_ppo(run_dir / role / "round_0.zip").num_timesteps == 1024
+    # round 0: the pursuer against the configured evaders, then the evader against that pursuer
+    assert json.loads((run_dir / "pursuer" / "run.json").read_text())["opponent"].startswith("[")
+    assert json.loads((run_dir / "evader" / "run.json").read_text())["opponent"] == "ppo_pursuer"
+    out = tmp_path / "curves.png"
+    curves.main([str(run_dir / "pursuer"), str(run_dir / "evader"), "--out", str(out)])
+    assert out.stat().st_size > 0
+
+
+def test_play_batch_equals_rollout(tiny_run: Path) -> None:
+    states = core.sample_initial_states(np.random.default_rng(11), PARAMS, 5)
+    for pursuer, evader in (("guidance", "nash_open_loop"), ("pure_pursuit", "pure_evasion")):
+        batch = play_batch(pursuer, evader, states, PARAMS, 0.01, 8.0)
+        single = [rollout(PARAMS, pursuer, evader, s, 0.01, 8.0).capture_time for s in states]
+        np.testing.assert_array_equal(batch.capture_time, single)
+    # memoryless pairs drop ended games from the batch: the games stay the same to the bit
+    wide = GameParams(capture_radius=0.8)
+    states = core.sample_initial_states(np.random.default_rng(12), wide, 8)
+    batch = play_batch("pure_pursuit", "pure_evasion", states, wide, 0.01, 8.0)
+    single = [
+        rollout(wide, "pure_pursuit", "pure_evasion", s, 0.01, 8.0).capture_time for s in states
+    ]
+    assert 4 <= np.isfinite(batch.capture_time).sum() < 8  # half end early, the rest go on
+    np.testing.assert_array_equal(batch.capture_time, single)
+    ppo = PPOPolicy(tiny_run / "final.zip", "pursuer")
+    batch = play_batch(ppo, "straight", states, PARAMS, 0.01, 3.0)
+    single = [rollout(PARAMS, ppo, "straight", s, 0.01, 3.0).capture_time for s in states]
+    assert len(single) == 8
+    np.testing.assert_array_equal(batch.capture_time, single)
+
+
+def test_ppo_policy_matches_model_predict(tiny_run: Path) -> None:
+    ppo = PPOPolicy(tiny_run / "final.zip", "pursuer")
+    states = core.sample_initial_states(np.random.default_rng(5), PARAMS, 32)
+    obs = core.observe(states).astype(np.float32)
+    expected, _ = ppo.model.predict(obs, deterministic=True)
+    np.testing.assert_allclose(ppo.act(states), expected, rtol=0, atol=1e-6)
+
+
+def test_evaluate_command(tiny_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "eval"
+    rc = evaluate.main(
+        ["--pairs", f"{tiny_run / 'final.zip'}:nash_open_loop", "guidance:nash_open_loop",
+         "--n-states", "4", "--max-time", "10", "--out", str(out)]
+    )  # fmt: skip
+    assert rc == 0
+    table = (out / "results.md").read_text()
+    assert (
+        "| pursuer/final | nash_open_loop | 0.1 |" in table
+        and "| guidance | nash_open_loop |" in table
+    )
+    with open(out / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 8
+    states = evaluate.evaluation_states(4, evaluate.EVAL_SEED, PARAMS)
+    guidance = [r for r in rows if r["pursuer"] == "guidance"]
+    np.testing.assert_allclose([float(r["V"]) for r in guidance], value(states, PARAMS))
+    for r in guidance:
+        assert float(r["ratio"]) == pytest.approx(float(r["T"]) / float(r["V"]))
+    assert (out / "ratio_hist.png").stat().st_size > 0 and (
+        out / "trajectories.png"
+    ).stat().st_size > 0
+
+
+def test_validation_and_evaluation_sets_differ() -> None:
+    config = train.load_config("pursuer")
+    val = train.validation_states(config, train.final_params(config))
+    ev = evaluate.evaluation_states(len(val), evaluate.EVAL_SEED, PARAMS)
+    assert not np.isclose(val[:, None, :], ev[None, :, :]).all(axis=2).any()
+
+
+def test_config_overrides_and_errors() -> None:
+    config = train.load_config(
+        "evader", overrides=train.parse_overrides(["ppo.gamma=0.9", "n_envs=4"])
+    )
+    assert config["ppo"]["gamma"] == 0.9 and config["n_envs"] == 4
+    assert config["ppo"]["n_steps"] == 128  # untouched keys keep the YAML value
+    with pytest.raises(SystemExit, match="unknown hyperparameter"):
+        train.load_config("pursuer", overrides={"n_env": 3})
+    with pytest.raises(SystemExit, match="key=value"):
+        train.parse_overrides(["gamma"])
+    assert train.radius_at({"curriculum": {"start": 0.2, "end": 0.05, "fraction": 0.5}}, 0.25) == (
+        pytest.approx(0.125)
+    )
+
+
+def test_mixed_opponent_assigns_rows() -> None:
+    opponent = train.build_opponent(["straight", "pure_evasion"], "pursuer", PARAMS, 0.01)
+    states = core.sample_initial_states(np.random.default_rng(2), PARAMS, 6)
+    opponent.reset(states)
+    moved = states.copy()
+    moved[:, 4:6] += 1.0  # straight keeps its reset heading, pure evasion follows the new line
+    actions = opponent.act(moved)
+    los0 = states[:, 4:6] / np.linalg.norm(states[:, 4:6], axis=1, keepdims=True)
+    los1 = moved[:, 4:6] / np.linalg.norm(moved[:, 4:6], axis=1, keepdims=True)
+    np.testing.assert_allclose(actions[0::2], los0[0::2])
+    np.testing.assert_allclose(actions[1::2], los1[1::2])
+
+
+def test_shaping_potential_is_minus_the_nash_value_table() -> None:
+    config = train.load_config("pursuer", overrides={"n_envs": 4})
+    env = train.build_vec_env(config, "pursuer", "nash_open_loop", seed=0)
+    env.reset()
+    games = env.games
+    np.testing.assert_allclose(games.potentials, -value(games.states, games.params), atol=0.02)
+    assert games.shaping_gamma == config["ppo"]["gamma"]  # as potential-based shaping needs
+
+
+def test_value_table_is_exact_on_its_grid_and_invariant() -> None:
+    from training.common import NashValueTable
+
+    table = NashValueTable(PARAMS, r_max=12.0, n_distance=9, n_speed=5, n_angle=7)
+    rng = np.random.default_rng(8)
+    i, j, k = rng.integers(1, 9, 6), rng.integers(0, 5, 6), rng.integers(0, 7, 6)
+    r, s, a = table.distance[i], table.speed[j], table.angle[k]
+    # grid nodes, rotated by a random angle, reflected (angle -> -angle) and translated
+    turn = rng.uniform(-np.pi, np.pi, 6)
+    sign = rng.choice([-1.0, 1.0], 6)
+    offset = rng.normal(size=(6, 2))
+    states = np.zeros((6, 6))
+    states[:, 0:2] = offset
+    states[:, 2] = s * np.cos(turn + sign * a)
+    states[:, 3] = s * np.sin(turn + sign * a)
+    states[:, 4:6] = offset + r[:, None] * np.stack([np.cos(turn), np.sin(turn)], axis=1)
+    np.testing.assert_allclose(table(states), table.values[i, j, k], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(table(states), value(states, PARAMS), rtol=1e-6, atol=1e-6)
+    far = np.array([[0.0, 0.0, 0.0, 0.0, 30.0, 0.0]])  # beyond r_max: the closing speed
+    edge = np.array([[0.0, 0.0, 0.0, 0.0, 12.0, 0.0]])
+    assert table(far)[0] == pytest.approx(table(edge)[0] + 18.0 / 1.5)
+
+
+def test_guidance_captures_straight_line_evaders() -> None:
+    states = core.sample_initial_states(np.random.default_rng(4), PARAMS, 12)
+    batch = play_batch(
+        InterceptGuidance(PARAMS, dt=0.01), "nash_open_loop", states, PARAMS, 0.01, 60.0
+    )
+    assert batch.captured.all()
+    ratio = batch.capture_time / value(states, PARAMS)
+    assert np.median(ratio) < 1.0  # radius 0.1 makes contact earlier than V (point capture)
+    # the intercept point is on both straight paths at the same time
+    p, e = np.zeros((3, 2)), np.array([[3.0, 0.0], [0.0, -2.0], [1.0, 1.0]])
+    w = np.array([[0.5, 0.0], [0.0, 0.3], [-0.2, 0.4]])
+    point, t = intercept_point(p, e, w, 2.0)
+    np.testing.assert_allclose(np.linalg.norm(point - p, axis=1), 2.0 * t)
+    np.testing.assert_allclose(point, e + w * t[:, None])
+
+
+def test_atomic_save_leaves_old_file_on_failure(tmp_path: Path, tiny_run: Path) -> None:
+    from training.common import save_atomic
+
+    model = load_ppo(tiny_run / "final.zip")
+    target = tmp_path / "m.zip"
+    save_atomic(model, target)
+    original = target.read_bytes()
+
+    class Broken:
+        def save(self, f):  # writes half a file, then dies
+            f.write(b"PK\x03\x04 half")
+            raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        save_atomic(Broken(), target)
+    assert target.read_bytes() == original
+    assert zipfile.is_zipfile(target)
+    assert [p.name for p in tmp_path.iterdir()] == ["m.zip"]
+    os.remove(target)

@@ -1,0 +1,416 @@
+"""What training and evaluation share: the policy's input scaling, the shaping potential, PPO
+checkpoints as game policies, the batched evaluation rollout, and atomic checkpoint files.
+
+Everything here acts through the environments' own engine (:class:`pe_env.GameBatch`) and
+observation function (:func:`pe_env.core.observe_clipped`), so a PPO policy sees in evaluation and
+as an opponent exactly what it saw as a learner.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import re
+import zipfile
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+import torch
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+from pe_env import core
+from pe_env.params import GameParams
+from pe_env.policy import Policy, as_state_batch, make_policy
+from pe_env.vector_env import GameBatch
+
+__all__ = [
+    "CheckpointError",
+    "GameFeatures",
+    "PPOPolicy",
+    "checkpoint_paths",
+    "load_ppo",
+    "make_opponent",
+    "nash_potential",
+    "play_batch",
+    "save_atomic",
+]
+
+FloatArray = npt.NDArray[np.float64]
+CHECKPOINT_PATTERN = re.compile(r"^ckpt_(\d{10})\.zip$")
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint file that cannot be read (truncated, corrupt, or not a PPO checkpoint)."""
+
+
+class GameFeatures(BaseFeaturesExtractor):
+    """Fixed (parameter-free) scaling of the observation ``(dx, dy, vPx, vPy)`` for the MLP.
+
+    Features, 7 per observation: ``dx / position_scale``, ``dy / position_scale``,
+    ``vPx / speed_scale``, ``vPy / speed_scale``, the line-of-sight unit vector ``(dx, dy) / r``
+    and ``log(max(r, 1e-3))``. The scales are stored in the checkpoint with the policy, so a loaded
+    model acts on raw env observations with no separate normalisation file.
+    """
+
+    def __init__(
+        self,
+        observation_space: gym.spaces.Box,
+        position_scale: float = 5.0,
+        speed_scale: float = 2.0,
+    ) -> None:
+        if position_scale <= 0.0 or speed_scale <= 0.0:
+            raise ValueError(
+                f"position_scale ({position_scale}) and speed_scale ({speed_scale}) must be > 0"
+            )
+        super().__init__(observation_space, features_dim=7)
+        self.position_scale = float(position_scale)
+        self.speed_scale = float(speed_scale)
+
+    def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        d = observations[..., 0:2]
+        v = observations[..., 2:4]
+        r = torch.linalg.vector_norm(d, dim=-1, keepdim=True)
+        los = d / torch.clamp(r, min=1e-6)
+        return torch.cat(
+            [
+                d / self.position_scale,
+                v / self.speed_scale,
+                los,
+                torch.log(torch.clamp(r, min=1e-3)),
+            ],
+            dim=-1,
+        )
+
+
+def nash_potential(params: GameParams) -> Callable[[FloatArray], FloatArray]:
+    """``Φ(s) = -V(s)``, the Nash value (point capture) as a shaping potential on ``(N, 6)`` states.
+
+    Added as ``γ Φ(s') - Φ(s)`` to the pursuer's reward (and negated for the evader), it makes the
+    shaped return of optimal play about zero from every state and leaves the optimal policies of
+    the game unchanged (Ng, Harada and Russell, 1999). Scores never include it.
+    """
+    from baselines.nash import value
+
+    def potential(states: FloatArray) -> FloatArray:
+        return -np.asarray(value(np.asarray(states).reshape(-1, 6), params), dtype=np.float64)
+
+    return potential
+
+
+class NashValueTable:
+    """``V`` of :func:`baselines.nash.value` tabulated once, interpolated in microseconds.
+
+    The game is invariant under rotations and reflections, so ``V`` depends on the distance
+    ``r``, the pursuer's speed ``|vP|`` and the angle between ``vP`` and the line of sight only.
+    The table holds ``V`` on a grid of these three (``r`` in ``[0, r_max]``, denser near 0;
+    ``|vP|`` in ``[0, v̄P]``; the angle in ``[0, π]``) and interpolates it trilinearly; beyond
+    ``r_max`` it extrapolates at the closing speed ``v̄P - v̄E``. As a shaping potential this is
+    exactly potential-based (any ``Φ`` of the state is), and only the guidance is approximate.
+
+    Args:
+        params: the game's bounds.
+        r_max, n_distance, n_speed, n_angle: the grid.
+    """
+
+    def __init__(
+        self,
+        params: GameParams,
+        r_max: float = 24.0,
+        n_distance: int = 64,
+        n_speed: int = 17,
+        n_angle: int = 33,
+    ) -> None:
+        from scipy.interpolate import RegularGridInterpolator
+
+        from baselines.nash import value
+
+        self.params = params
+        self.r_max = float(r_max)
+        self.distance = self.r_max * np.linspace(0.0, 1.0, n_distance) ** 2
+        self.speed = np.linspace(0.0, params.pursuer_max_speed, n_speed)
+        self.angle = np.linspace(0.0, np.pi, n_angle)
+        r, s, a = np.meshgrid(self.distance, self.speed, self.angle, indexing="ij")
+        states = np.zeros((r.size, 6))
+        states[:, 2] = (s * np.cos(a)).ravel()
+        states[:, 3] = (s * np.sin(a)).ravel()
+        states[:, 4] = r.ravel()  # the evader on the +x axis
+        self.values = np.asarray(value(states, params)).reshape(r.shape)
+        self._interp = RegularGridInterpolator((self.distance, self.speed, self.angle), self.values)
+
+    def __call__(self, states: npt.ArrayLike) -> FloatArray:
+        """``V`` of (N, 6) states (or (6,)), (N,) float64."""
+        batch = np.asarray(states, dtype=np.float64).reshape(-1, 6)
+        d = batch[:, 4:6] - batch[:, 0:2]
+        v = batch[:, 2:4]
+        r = np.hypot(d[:, 0], d[:, 1])
+        speed = np.minimum(np.hypot(v[:, 0], v[:, 1]), self.params.pursuer_max_speed)
+        cos = np.einsum("ij,ij->i", d, v) / np.maximum(r * speed, 1e-300)
+        angle = np.arccos(np.clip(np.where(r * speed > 0.0, cos, 1.0), -1.0, 1.0))
+        beyond = np.maximum(r - self.r_max, 0.0)
+        points = np.stack([np.minimum(r, self.r_max), speed, angle], axis=-1)
+        closing = self.params.pursuer_max_speed - self.params.evader_max_speed
+        out = self._interp(points) + beyond / closing
+        out[r <= self.params.capture_radius] = 0.0
+        return out
+
+
+def nash_table_potential(params: GameParams) -> Callable[[FloatArray], FloatArray]:
+    """``Φ(s) = -V(s)`` with ``V`` from a :class:`NashValueTable` (the fast default shaping)."""
+    table = NashValueTable(params)
+
+    def potential(states: FloatArray) -> FloatArray:
+        return -table(states)
+
+    return potential
+
+
+# ---- checkpoints ------------------------------------------------------------------------------
+
+
+def save_atomic(model: Any, path: str | os.PathLike[str]) -> Path:
+    """Save an SB3 model to ``path`` atomically: a temporary file in the same directory, flushed
+    to disk, then ``os.replace``; an interrupted save leaves the old file (if any) intact."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            model.save(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def checkpoint_paths(directory: str | os.PathLike[str]) -> list[Path]:
+    """The run's periodic checkpoints ``ckpt_<timesteps>.zip`` in ``directory``, oldest first."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    found = [
+        (int(m.group(1)), p) for p in directory.iterdir() if (m := CHECKPOINT_PATTERN.match(p.name))
+    ]
+    return [p for _, p in sorted(found)]
+
+
+def load_ppo(path: str | os.PathLike[str], env: Any = None, **kwargs: Any) -> Any:
+    """``stable_baselines3.PPO.load`` with a clear error for a missing, truncated or corrupt
+    file."""
+    from stable_baselines3 import PPO
+
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint {path} does not exist")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            bad = archive.testzip()
+            names = set(archive.namelist())
+        if bad is not None:
+            raise zipfile.BadZipFile(f"member {bad!r} fails its CRC check")
+        if not {"data", "policy.pth"} <= names:
+            raise zipfile.BadZipFile(f"no 'data'/'policy.pth' members (has {sorted(names)})")
+        return PPO.load(path, env=env, device="cpu", **kwargs)
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, RuntimeError) as error:
+        others = [p.name for p in checkpoint_paths(path.parent) if p != path]
+        hint = f"; other checkpoints there: {', '.join(others)}" if others else ""
+        raise CheckpointError(
+            f"checkpoint {path} is truncated or corrupt and cannot be loaded ({error}). Nothing "
+            f"else was changed: pass an earlier checkpoint to --resume{hint}"
+        ) from error
+
+
+class PPOPolicy:
+    """A PPO checkpoint (or model) as a :class:`pe_env.Policy` on raw ``(N, 6)`` states.
+
+    Acts deterministically (the mean action) on the observations the role env would give:
+    :func:`pe_env.core.observe_clipped` with the model's observation-space bounds.
+    """
+
+    def __init__(self, model: Any, role: str, name: str = "ppo") -> None:
+        if isinstance(model, (str, os.PathLike)):
+            name = Path(model).stem if name == "ppo" else name
+            model = load_ppo(model)
+        self.model = model
+        self.role = role
+        self.name = name
+        space = model.observation_space
+        self._low, self._high = space.low, space.high
+
+    def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
+        """Memoryless: nothing to plan."""
+
+    def act(self, states: npt.ArrayLike) -> FloatArray:
+        batch, single = as_state_batch(states)
+        actions = self.act_observations(core.observe_clipped(batch, self._low, self._high))
+        return actions[0] if single else actions
+
+    def act_observations(self, obs: npt.NDArray[np.float32]) -> FloatArray:
+        """Deterministic actions (N, 2) for observations (N, 4), clipped to the action box as
+        ``model.predict(obs, deterministic=True)`` does (without its per-call overhead)."""
+        policy = self.model.policy
+        if policy.training:
+            policy.set_training_mode(False)
+        with torch.no_grad():
+            mean = policy._predict(torch.as_tensor(obs, dtype=torch.float32), deterministic=True)
+        space = self.model.action_space
+        return np.clip(mean.numpy().astype(np.float64), space.low, space.high).reshape(-1, 2)
+
+    def __repr__(self) -> str:
+        return f"PPOPolicy({self.name!r}, role={self.role!r})"
+
+
+def make_opponent(spec: str | Policy, role: str, params: GameParams, dt: float) -> Policy:
+    """A policy for ``role`` from a registered name, a ``.zip`` PPO checkpoint path (optionally
+    written ``ppo:<path>``), or a policy object (returned as is)."""
+    if isinstance(spec, str):
+        path = spec.removeprefix("ppo:")
+        if spec.startswith("ppo:") or path.endswith(".zip"):
+            return PPOPolicy(path, role)
+    return make_policy(spec, role, params, dt=dt)  # type: ignore[arg-type]
+
+
+def policy_name(spec: str | Policy) -> str:
+    """A short label: the name, ``<run>/<file>`` for a run's checkpoint, the stem for others."""
+    if isinstance(spec, str):
+        if not spec.endswith(".zip"):
+            return spec
+        path = Path(spec.removeprefix("ppo:"))
+        return (
+            path.stem
+            if path.parent.name in ("pretrained", "")
+            else f"{path.parent.name}/{path.stem}"
+        )
+    return getattr(spec, "name", type(spec).__name__)
+
+
+# ---- evaluation rollouts ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Games played from ``N`` initial states.
+
+    Attributes:
+        initial_states: (N, 6) raw states.
+        capture_time: (N,) seconds, ``inf`` where not captured within ``max_time``.
+        trajectories: (T + 1, K, 6) states of the first ``K`` games (``record``), frozen after
+            their end; None if not recorded.
+    """
+
+    initial_states: FloatArray
+    capture_time: FloatArray
+    trajectories: FloatArray | None = None
+
+    @property
+    def captured(self) -> npt.NDArray[np.bool_]:
+        return np.isfinite(self.capture_time)
+
+
+def play_batch(
+    pursuer: str | Policy,
+    evader: str | Policy,
+    initial_states: npt.ArrayLike,
+    params: GameParams,
+    dt: float = 0.01,
+    max_time: float = 60.0,
+    record: int = 0,
+) -> BatchResult:
+    """Play ``N`` games at once, one from each initial state, until capture or ``max_time``.
+
+    The games are those of :func:`pe_env.rollout.rollout` (the same engine, the same capture
+    test), played in one :class:`pe_env.GameBatch` of the pursuer's role against the evader
+    policy; the pursuer acts on the batch's raw states. ``tests/test_training.py`` checks the
+    capture times against :func:`pe_env.rollout.rollout`.
+    """
+    states = np.asarray(initial_states, dtype=np.float64).reshape(-1, 6)
+    n = len(states)
+    distance = float(np.max(np.hypot(*(states[:, 4:6] - states[:, 0:2]).T)))
+    horizon = core.horizon_steps(dt, max_time) * dt
+    max_distance = core.default_max_distance(
+        params, horizon, max(distance, core.DEFAULT_INITIAL_DISTANCE[1])
+    )
+    evader_policy = make_opponent(evader, "evader", params, dt)
+    pursuer_policy = make_opponent(pursuer, "pursuer", params, dt)
+
+    def batch(rows_states: FloatArray) -> GameBatch:
+        games = GameBatch(
+            len(rows_states),
+            "pursuer",
+            evader_policy,
+            params=params,
+            dt=dt,
+            max_time=max_time,
+            max_distance=max_distance,
+        )
+        games.reset_rows(None, rows_states)
+        return games
+
+    games = batch(states)
+    pursuer_policy.reset(games.states.copy())
+    # Memoryless policies (and only they) allow dropping ended games from the batch.
+    compact = not record and all(_memoryless(p) for p in (pursuer_policy, evader_policy))
+    live = np.arange(n)  # the original index of each row of ``games``
+    done = np.zeros(n, dtype=bool)
+    capture_time = np.full(n, math.inf)
+    frames = [games.states[:record].copy()] if record else None
+    while not done.all():
+        actions = pursuer_policy.act(games.states.copy())
+        _, terminated, truncated = games.play(actions)
+        # Ended games are played on by the batch; only their first ending counts.
+        captured_now = terminated & ~done[live]
+        capture_time[live[captured_now]] = games.capture_time[captured_now]
+        if frames is not None:
+            frame = games.states[:record].copy()
+            frame[done[:record]] = frames[-1][done[:record]]
+            frames.append(frame)
+        done[live] |= terminated | truncated
+        keep = ~done[live]
+        if compact and keep.any() and keep.sum() <= len(live) // 2:
+            # the same games, continued in a smaller batch (same time and step counters)
+            old = games
+            games = batch(old.states[keep])
+            games.time[:] = old.time[keep]
+            games.steps[:] = old.steps[keep]
+            live = live[keep]
+    return BatchResult(states, capture_time, None if frames is None else np.stack(frames))
+
+
+def _memoryless(policy: Any) -> bool:
+    """Whether ``policy`` acts on the current state alone (no plan, no memory, no generator)."""
+    from baselines.policies import _Stateless
+
+    return isinstance(policy, (PPOPolicy, _Stateless))
+
+
+def nested_update(config: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """``config`` with dotted ``overrides`` (``"env_kwargs.max_time": 20``) applied, in place."""
+    for key, value in overrides.items():
+        node = config
+        parts = key.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ValueError(f"cannot set {key!r}: {part!r} is not a mapping")
+        node[parts[-1]] = value
+    return config
+
+
+def file_sha(path: str | os.PathLike[str]) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def buffer_size(model: Any) -> int:
+    buffer = io.BytesIO()
+    model.save(buffer)
+    return buffer.tell()

@@ -1,0 +1,365 @@
+"""Score pursuer/evader pairs against the Nash value: capture rate, capture times, ``T / V(x0)``.
+
+```bash
+python -m training.evaluate                       # the shipped PPO agents vs Nash (< 1 minute)
+python -m training.evaluate --pursuers runs/pursuer_s0/best.zip guidance --evaders nash_open_loop
+python -m training.evaluate --cross-play --out docs/eval_crossplay
+```
+
+Policies are registered names (``pe_env.registered_opponents()``) or PPO checkpoints (``.zip``).
+The evaluation set is ``--n-states`` initial states drawn from the role envs' default start
+distribution (pursuer at the origin with speed uniform in ``[0, v̄P]``, evader at a distance
+uniform in ``[1, 10]``, uniform directions) with ``numpy.random.default_rng(--seed)``, seed
+``EVAL_SEED`` = 7 by default; the training runs validate on seed 20261, never on this set. Each
+pair also plays the paper's two scenarios (their initial states and bounds, the evaluation's
+capture radius). ``V(x0)`` is :func:`baselines.nash.value` (point capture; with a capture radius
+``r`` contact comes about ``r / closing speed`` earlier, so ``T / V`` slightly below 1 is normal).
+A game not captured within ``--max-time`` counts as ``T = max_time`` in the ratio statistics.
+
+Writes to ``--out``: ``results.md`` (the table printed), ``results.csv`` (one row per pair and
+state), ``ratio_hist.png`` and ``trajectories.png`` (sample games of the first pair with the
+open-loop Nash game from the same state dashed), and with ``--cross-play`` ``crossplay.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from pe_env import SCENARIOS, core
+from pe_env.params import GameParams
+from training.common import BatchResult, make_opponent, play_batch, policy_name
+
+EVAL_SEED = 7
+PRETRAINED = Path(__file__).parent / "pretrained"
+DEFAULT_PAIRS = (
+    f"{PRETRAINED / 'pursuer_ppo.zip'}:nash_open_loop",
+    "guidance:nash_open_loop",
+    "nash_open_loop:nash_open_loop",
+    f"nash:{PRETRAINED / 'evader_ppo.zip'}",
+    "nash:nash_open_loop",
+)
+CROSS_PURSUERS = (
+    str(PRETRAINED / "pursuer_ppo.zip"),
+    "nash",
+    "nash_open_loop",
+    "guidance",
+    "pure_pursuit",
+)
+CROSS_EVADERS = (
+    str(PRETRAINED / "evader_ppo.zip"),
+    "nash",
+    "nash_open_loop",
+    "pure_evasion",
+    "straight",
+)
+
+
+def evaluation_states(n: int, seed: int, params: GameParams) -> npt.NDArray[np.float64]:
+    """The evaluation set: ``n`` default-distribution initial states from ``default_rng(seed)``."""
+    return core.sample_initial_states(np.random.default_rng(seed), params, n)
+
+
+@dataclasses.dataclass
+class PairResult:
+    pursuer: str
+    evader: str
+    radius: float
+    result: BatchResult
+    values: npt.NDArray[np.float64]
+    max_time: float
+    scenarios: dict[str, float]
+    seconds: float
+
+    @property
+    def ratio(self) -> npt.NDArray[np.float64]:
+        t = np.where(self.result.captured, self.result.capture_time, self.max_time)
+        return t / self.values
+
+    def row(self) -> dict[str, Any]:
+        captured = self.result.captured
+        t = self.result.capture_time[captured]
+        ratio = self.ratio
+        return {
+            "pursuer": self.pursuer,
+            "evader": self.evader,
+            "radius": self.radius,
+            "n": len(ratio),
+            "capture_rate": float(captured.mean()),
+            "T_mean": float(t.mean()) if t.size else math.inf,
+            "T_median": float(np.median(t)) if t.size else math.inf,
+            "ratio_mean": float(ratio.mean()),
+            "ratio_median": float(np.median(ratio)),
+            "ratio_max": float(ratio.max()),
+            "n_ratio_above_1": int((ratio > 1.0).sum()),
+            "scenario_I": self.scenarios["I"],
+            "scenario_II": self.scenarios["II"],
+            "seconds": self.seconds,
+        }
+
+
+def evaluate_pair(
+    pursuer: str,
+    evader: str,
+    states: npt.NDArray[np.float64],
+    values: npt.NDArray[np.float64],
+    params: GameParams,
+    dt: float,
+    max_time: float,
+    record: int = 0,
+) -> PairResult:
+    """Play ``pursuer`` vs ``evader`` from every state, and from the paper's two scenarios."""
+    start = time.perf_counter()
+    # Fresh policy objects per call: open-loop planners and guidance keep per-row state.
+    result = play_batch(pursuer, evader, states, params, dt, max_time, record=record)
+    scenarios = {}
+    for name, sc in SCENARIOS.items():
+        sc_params = dataclasses.replace(sc.params, capture_radius=params.capture_radius)
+        out = play_batch(pursuer, evader, sc.initial_state[None], sc_params, dt, max_time)
+        scenarios[name] = float(out.capture_time[0])
+    return PairResult(
+        policy_name(pursuer),
+        policy_name(evader),
+        params.capture_radius,
+        result,
+        values,
+        max_time,
+        scenarios,
+        time.perf_counter() - start,
+    )
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    if isinstance(x, float) and math.isinf(x):
+        return "no capture"
+    return f"{x:.{digits}f}"
+
+
+def markdown_table(pairs: Sequence[PairResult]) -> str:
+    header = (
+        "| pursuer | evader | radius | capture | mean T | median T | mean T/V | median T/V | "
+        "max T/V | T/V > 1 | Scen. I T (V 2.437) | Scen. II T (V 5.407) |"
+    )
+    lines = [header, "|" + "---|" * 12]
+    for p in pairs:
+        r = p.row()
+        lines.append(
+            f"| {r['pursuer']} | {r['evader']} | {r['radius']:g} | "
+            f"{100 * r['capture_rate']:.1f}% | "
+            f"{_fmt(r['T_mean'])} | {_fmt(r['T_median'])} | {r['ratio_mean']:.4f} | "
+            f"{r['ratio_median']:.4f} | {r['ratio_max']:.3f} | {r['n_ratio_above_1']} | "
+            f"{_fmt(r['scenario_I'])} | {_fmt(r['scenario_II'])} |"
+        )
+    return "\n".join(lines)
+
+
+def crossplay_table(pairs: Sequence[PairResult]) -> str:
+    pursuers = list(dict.fromkeys(p.pursuer for p in pairs))
+    evaders = list(dict.fromkeys(p.evader for p in pairs))
+    cell = {(p.pursuer, p.evader): p.row() for p in pairs}
+    lines = [
+        "mean T/V (capture rate); rows: pursuers, columns: evaders",
+        "",
+        "| pursuer \\ evader | " + " | ".join(evaders) + " |",
+        "|---|" + "---|" * len(evaders),
+    ]
+    for pu in pursuers:
+        cells = []
+        for ev in evaders:
+            r = cell.get((pu, ev))
+            cells.append(
+                "" if r is None else f"{r['ratio_mean']:.3f} ({100 * r['capture_rate']:.0f}%)"
+            )
+        lines.append(f"| {pu} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_csv(path: Path, pairs: Sequence[PairResult]) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(
+            [
+                "pursuer",
+                "evader",
+                "radius",
+                "state",
+                "xP",
+                "yP",
+                "vPx",
+                "vPy",
+                "xE",
+                "yE",
+                "V",
+                "T",
+                "ratio",
+            ]
+        )
+        for p in pairs:
+            for i, (x0, v, t, q) in enumerate(
+                zip(p.result.initial_states, p.values, p.result.capture_time, p.ratio, strict=True)
+            ):
+                writer.writerow([p.pursuer, p.evader, p.radius, i, *x0.tolist(), v, t, q])
+
+
+def plot_ratio_hist(path: Path, pairs: Sequence[PairResult]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ratios = [np.clip(p.ratio, 0, 3) for p in pairs]
+    bins = np.linspace(min(r.min() for r in ratios), max(r.max() for r in ratios) + 1e-9, 60)
+    for p, r in zip(pairs, ratios, strict=True):
+        ax.hist(
+            r,
+            bins=bins,
+            histtype="step",
+            lw=1.5,
+            label=f"{p.pursuer} vs {p.evader} (r={p.radius:g})",
+        )
+    ax.axvline(1.0, color="k", lw=0.8, ls=":")
+    ax.set_xlabel("capture time / Nash value  T / V(x0)   (clipped at 3)")
+    ax.set_ylabel("states")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_trajectories(
+    path: Path, pair: PairResult, nash: BatchResult, params: GameParams, k: int = 4
+) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    traj = pair.result.trajectories
+    assert traj is not None and nash.trajectories is not None
+    k = min(k, traj.shape[1])
+    fig, axes = plt.subplots(1, k, figsize=(4 * k, 4))
+    for i, ax in enumerate(np.atleast_1d(axes)):
+        for frames, style, who in ((traj, "-", pair.pursuer), (nash.trajectories, "--", "Nash")):
+            s = frames[:, i]
+            ax.plot(s[:, 0], s[:, 1], style, color="tab:red", lw=1.2, label=f"P {who}")
+            ax.plot(s[:, 4], s[:, 5], style, color="tab:blue", lw=1.2, label=f"E {who}")
+        x0 = traj[0, i]
+        ax.plot(x0[0], x0[1], "o", color="tab:red")
+        ax.plot(x0[4], x0[5], "o", color="tab:blue")
+        ax.set_title(
+            f"T = {_fmt(float(pair.result.capture_time[i]), 2)}, V = {pair.values[i]:.2f}",
+            fontsize=9,
+        )
+        ax.set_aspect("equal", adjustable="datalim")
+        if i == 0:
+            ax.legend(fontsize=7)
+    fig.suptitle(f"{pair.pursuer} vs {pair.evader}; dashed: Nash vs Nash (open loop)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def parse_pairs(specs: Sequence[str]) -> list[tuple[str, str]]:
+    pairs = []
+    for spec in specs:
+        pursuer, sep, evader = spec.rpartition(":")
+        if not sep or not pursuer or not evader:
+            raise SystemExit(f"--pairs expects PURSUER:EVADER, got {spec!r}")
+        pairs.append((pursuer, evader))
+    return pairs
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--pairs", nargs="*", help="PURSUER:EVADER pairs (default: shipped agents vs Nash)"
+    )
+    parser.add_argument(
+        "--pursuers", nargs="*", help="with --evaders: every pursuer vs every evader"
+    )
+    parser.add_argument("--evaders", nargs="*")
+    parser.add_argument("--cross-play", action="store_true", help="all available policies")
+    parser.add_argument("--n-states", type=int, default=200)
+    parser.add_argument("--seed", type=int, default=EVAL_SEED)
+    parser.add_argument("--capture-radius", type=float, nargs="*", default=[0.1])
+    parser.add_argument("--dt", type=float, default=0.01)
+    parser.add_argument("--max-time", type=float, default=60.0)
+    parser.add_argument("--out", default="runs/eval", help="output directory")
+    parser.add_argument("--no-plots", action="store_true")
+    args = parser.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(1)
+    if args.cross_play:
+        pursuers = [p for p in CROSS_PURSUERS if not p.endswith(".zip") or Path(p).exists()]
+        evaders = [e for e in CROSS_EVADERS if not e.endswith(".zip") or Path(e).exists()]
+        pairs = [(p, e) for p in pursuers for e in evaders]
+    elif args.pursuers or args.evaders:
+        if not (args.pursuers and args.evaders):
+            raise SystemExit("--pursuers and --evaders go together")
+        pairs = [(p, e) for p in args.pursuers for e in args.evaders]
+    else:
+        pairs = parse_pairs(args.pairs or DEFAULT_PAIRS)
+    for pursuer, evader in pairs:  # fail early on a bad name or checkpoint
+        for spec, role in ((pursuer, "pursuer"), (evader, "evader")):
+            make_opponent(spec, role, GameParams(), args.dt)
+    from baselines.nash import value
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results: list[PairResult] = []
+    for radius in args.capture_radius:
+        params = GameParams(capture_radius=radius)
+        states = evaluation_states(args.n_states, args.seed, params)
+        values = np.asarray(value(states, params))
+        for j, (pursuer, evader) in enumerate(pairs):
+            record = 4 if (j == 0 and not args.no_plots) else 0
+            res = evaluate_pair(
+                pursuer, evader, states, values, params, args.dt, args.max_time, record
+            )
+            results.append(res)
+            print(
+                f"  {res.pursuer} vs {res.evader} (r={radius:g}): {res.seconds:.1f} s", flush=True
+            )
+    table = markdown_table(results)
+    intro = (
+        f"{args.n_states} states, seed {args.seed}, dt {args.dt}, max_time {args.max_time} s; "
+        "T/V uses V(x0) of point capture"
+    )
+    (out / "results.md").write_text(f"{intro}\n\n{table}\n")
+    write_csv(out / "results.csv", results)
+    print(f"\n{intro}\n\n{table}")
+    if args.cross_play:
+        cross = crossplay_table([r for r in results if r.radius == args.capture_radius[0]])
+        (out / "crossplay.md").write_text(cross + "\n")
+        print("\n" + cross)
+    if not args.no_plots:
+        plot_ratio_hist(out / "ratio_hist.png", results)
+        first = results[0]
+        params = GameParams(capture_radius=first.radius)
+        nash = play_batch(
+            "nash_open_loop", "nash_open_loop", first.result.initial_states[:4], params, args.dt,
+            args.max_time, record=4,
+        )  # fmt: skip
+        plot_trajectories(out / "trajectories.png", first, nash, params)
+    print(
+        f"\nwrote {out}/results.md, results.csv"
+        + ("" if args.no_plots else ", ratio_hist.png, trajectories.png")
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,80 @@
+# PPO hyperparameters, rl-zoo3 style: one entry per environment id (= role). Every key can be
+# overridden from the command line: python -m training.train --role pursuer --set ppo.gamma=0.99
+#
+# Top level of an entry:
+#   opponent      the other role's policy: a registered name (pe_env.registered_opponents()), a PPO
+#                 checkpoint path (.zip), or a list of names (each env of the batch gets one, in turn)
+#   n_envs        games played at once (one batched pe_env SB3 VecEnv; one opponent call per step)
+#   n_timesteps   environment steps to train for (summed over the envs)
+#   shaping       potential-based shaping gamma*Phi(s') - Phi(s) with Phi = -V, the Nash value (point
+#                 capture): "nash_table" interpolates V from a table built at start (2 s; median
+#                 error 1 ms), "nash_value" calls the solver every step (about 10x slower training);
+#                 "none": the raw -dt reward. Scores never include shaping.
+#   curriculum    capture radius annealed linearly from `start` to `end` over the first `fraction`
+#                 of training (null: the env's radius throughout)
+#   env_kwargs    pe_env role-env arguments for training (params: GameParams fields)
+#   features      GameFeatures scales (fixed input scaling, stored in the checkpoint)
+#   ppo           stable_baselines3.PPO arguments ("lin_X": learning rate decaying linearly from X to 0)
+#   eval          the validation callback: every `freq` steps, `n_states` states drawn with `seed`
+#                 (distinct from the evaluation set's seed) at the final capture radius, at `dt`
+#   checkpoint    every `freq` steps an atomic ckpt_<timesteps>.zip, keeping the last `keep`
+
+pe_env/Pursuer-v0:
+  opponent: [nash_open_loop, pure_evasion, straight, nash_open_loop]
+  n_envs: 64
+  n_timesteps: 2000000
+  shaping: nash_table
+  curriculum: {start: 0.2, end: 0.05, fraction: 0.6}
+  env_kwargs:
+    dt: 0.05   # training only: 5x fewer decisions per episode; the policy acts at any dt
+    max_time: 20.0
+    params: {pursuer_max_accel: 1.0, pursuer_max_speed: 2.0, evader_max_speed: 0.5, capture_radius: 0.1}
+  features: {position_scale: 5.0, speed_scale: 2.0}
+  policy_kwargs:
+    net_arch: {pi: [128, 128], vf: [128, 128]}
+    log_std_init: -1.5
+  ppo:
+    learning_rate: lin_3e-4
+    n_steps: 128
+    batch_size: 2048
+    n_epochs: 10
+    gamma: 1.0
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+    use_sde: true
+    sde_sample_freq: 8
+  eval: {freq: 100000, n_states: 64, seed: 20261, max_time: 20.0, dt: 0.01}
+  checkpoint: {freq: 100000, keep: 3}
+
+pe_env/Evader-v0:
+  opponent: nash
+  n_envs: 64
+  n_timesteps: 2000000
+  shaping: nash_table
+  curriculum: null
+  env_kwargs:
+    dt: 0.01
+    max_time: 20.0
+    params: {pursuer_max_accel: 1.0, pursuer_max_speed: 2.0, evader_max_speed: 0.5, capture_radius: 0.1}
+  features: {position_scale: 5.0, speed_scale: 2.0}
+  policy_kwargs:
+    net_arch: {pi: [128, 128], vf: [128, 128]}
+    log_std_init: -1.0
+  ppo:
+    learning_rate: lin_3e-4
+    n_steps: 128
+    batch_size: 2048
+    n_epochs: 5
+    gamma: 0.999
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+    use_sde: true
+    sde_sample_freq: 8
+  eval: {freq: 100000, n_states: 64, seed: 20261, max_time: 20.0, dt: 0.01}
+  checkpoint: {freq: 100000, keep: 3}

@@ -1,0 +1,600 @@
+"""Train a PPO pursuer or evader against a fixed opponent, or both in alternating self-play.
+
+```bash
+python -m training.train --role pursuer --seed 0 --run-dir runs/pursuer_s0
+python -m training.train --role evader --opponent nash --set n_timesteps=500000 ppo.gamma=0.99
+python -m training.train --resume runs/pursuer_s0            # latest checkpoint of that run
+python -m training.train --self-play --rounds 4 --run-dir runs/selfplay
+```
+
+Hyperparameters come from ``training/hyperparams/ppo.yml`` (one entry per env id, rl-zoo3 style);
+``--set key=value`` overrides any of them (dotted keys, YAML values). The run directory receives
+``run.json`` (the resolved configuration, the seed, versions), ``tb/`` (TensorBoard),
+``curve.csv`` (the validation callback's learning curve), ``ckpt_<timesteps>.zip`` (the last ``K``
+periodic checkpoints, written atomically), ``best.zip`` (best on the validation set) and
+``final.zip``. Ctrl-C or SIGTERM stops at the next step and saves a checkpoint; ``--resume``
+continues the timestep counter, the learning-rate schedule and the TensorBoard run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import platform
+import signal
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+
+from pe_env import core
+from pe_env.params import GameParams
+from pe_env.policy import Policy
+from training.common import (
+    CheckpointError,
+    GameFeatures,
+    PPOPolicy,
+    checkpoint_paths,
+    load_ppo,
+    make_opponent,
+    nash_potential,
+    nash_table_potential,
+    nested_update,
+    play_batch,
+    save_atomic,
+)
+
+HYPERPARAMS = Path(__file__).parent / "hyperparams" / "ppo.yml"
+ENV_IDS = {"pursuer": "pe_env/Pursuer-v0", "evader": "pe_env/Evader-v0"}
+OTHER = {"pursuer": "evader", "evader": "pursuer"}
+SHAPINGS = ("none", "nash_value", "nash_table")
+
+
+class LinearSchedule:
+    """Learning rate decaying linearly from ``start`` (progress 1) to ``end`` (progress 0).
+
+    SB3 passes ``progress_remaining = 1 - num_timesteps / total``; a resumed run keeps the total, so
+    the schedule carries on where it stopped."""
+
+    def __init__(self, start: float, end: float = 0.0) -> None:
+        self.start, self.end = float(start), float(end)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.end + (self.start - self.end) * progress_remaining
+
+    def __repr__(self) -> str:
+        return f"LinearSchedule({self.start}, {self.end})"
+
+
+class MixedPolicy:
+    """Several opponent policies over one batch: row ``i`` is played by ``policies[i % k]``."""
+
+    def __init__(self, policies: Sequence[Policy], names: Sequence[str]) -> None:
+        self.policies = list(policies)
+        self.names = list(names)
+        self._rows: list[npt.NDArray[np.intp]] | None = None
+
+    def _rows_for(self, n: int) -> list[npt.NDArray[np.intp]]:
+        if self._rows is None or sum(len(r) for r in self._rows) != n:
+            k = len(self.policies)
+            self._rows = [np.arange(j, n, k) for j in range(k)]
+        return self._rows
+
+    def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
+        states = np.asarray(states)
+        for policy, rows in zip(self.policies, self._rows_for(len(states)), strict=True):
+            if len(rows):
+                sub_mask = None if mask is None else np.asarray(mask)[rows]
+                if sub_mask is None or sub_mask.any():
+                    policy.reset(states[rows], sub_mask)
+
+    def act(self, states: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        states = np.asarray(states)
+        actions = np.zeros((len(states), 2))
+        for policy, rows in zip(self.policies, self._rows_for(len(states)), strict=True):
+            if len(rows):
+                actions[rows] = policy.act(states[rows])
+        return actions
+
+
+# ---- configuration ----------------------------------------------------------------------------
+
+
+def parse_overrides(pairs: Sequence[str]) -> dict[str, Any]:
+    """``["ppo.gamma=0.99", "opponent=[a, b]"]`` -> ``{"ppo.gamma": 0.99, "opponent": [...]}``."""
+    overrides = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--set expects key=value (e.g. ppo.gamma=0.99), got {pair!r}")
+        overrides[key.strip()] = yaml.safe_load(value)
+    return overrides
+
+
+def load_config(
+    role: str, hyperparams: str | Path = HYPERPARAMS, overrides: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """The YAML entry for ``role``'s env id with ``overrides`` applied."""
+    with open(hyperparams) as f:
+        table = yaml.safe_load(f)
+    env_id = ENV_IDS[role]
+    if env_id not in table:
+        raise SystemExit(f"{hyperparams} has no entry for {env_id!r} (has {sorted(table)})")
+    config = nested_update(dict(table[env_id]), overrides or {})
+    known = {
+        "opponent", "n_envs", "n_timesteps", "shaping", "curriculum", "env_kwargs", "features",
+        "policy_kwargs", "ppo", "eval", "checkpoint",
+    }  # fmt: skip
+    unknown = set(config) - known
+    if unknown:
+        raise SystemExit(f"unknown hyperparameter(s) {sorted(unknown)}; known: {sorted(known)}")
+    if config.get("shaping", "none") not in SHAPINGS:
+        raise SystemExit(f"shaping must be one of {SHAPINGS}, got {config['shaping']!r}")
+    return config
+
+
+def game_params(config: dict[str, Any]) -> GameParams:
+    return GameParams(**config["env_kwargs"].get("params", {}))
+
+
+def final_params(config: dict[str, Any]) -> GameParams:
+    """The game at the end of the curriculum (the one validated and shipped)."""
+    params = game_params(config)
+    curriculum = config.get("curriculum")
+    if curriculum:
+        params = dataclasses.replace(params, capture_radius=float(curriculum["end"]))
+    return params
+
+
+def radius_at(config: dict[str, Any], progress: float) -> float | None:
+    """The curriculum's capture radius after ``progress`` (0..1) of training, or None."""
+    curriculum = config.get("curriculum")
+    if not curriculum:
+        return None
+    fraction = max(float(curriculum.get("fraction", 1.0)), 1e-9)
+    x = min(max(progress / fraction, 0.0), 1.0)
+    return float(curriculum["start"]) + (float(curriculum["end"]) - float(curriculum["start"])) * x
+
+
+def build_opponent(spec: Any, role: str, params: GameParams, dt: float) -> Policy:
+    if isinstance(spec, (list, tuple)):
+        policies = [make_opponent(s, OTHER[role], params, dt) for s in spec]
+        return MixedPolicy(policies, [str(s) for s in spec])
+    return make_opponent(spec, OTHER[role], params, dt)
+
+
+def build_vec_env(
+    config: dict[str, Any], role: str, opponent: Any, seed: int, progress: float = 0.0
+):
+    """The batched SB3 VecEnv for training: ``n_envs`` games, shaping, the default env's
+    observation bounds (so the model also loads against ``pe_env/Pursuer-v0`` defaults)."""
+    from pe_env.vector_env import make_sb3_vec_env
+
+    kwargs = dict(config["env_kwargs"])
+    params = game_params(config)
+    radius = radius_at(config, progress)
+    if radius is not None:
+        params = dataclasses.replace(params, capture_radius=radius)
+    kwargs["params"] = params
+    dt = float(kwargs.get("dt", 0.01))
+    if "max_distance" not in kwargs:  # the bounds of the default env (max_time 60 s)
+        kwargs["max_distance"] = core.default_max_distance(
+            params, core.horizon_steps(dt, 60.0) * dt, core.DEFAULT_INITIAL_DISTANCE[1]
+        )
+    shaping = config.get("shaping", "none")
+    if shaping != "none":
+        potential = nash_potential if shaping == "nash_value" else nash_table_potential
+        kwargs["reward_shaping"] = potential(params)
+        kwargs["shaping_gamma"] = float(config["ppo"].get("gamma", 0.99))
+    if not isinstance(opponent, (str, list, tuple)):
+        opp = opponent
+    else:
+        opp = build_opponent(opponent, role, params, dt)
+    env = make_sb3_vec_env(int(config["n_envs"]), role, opp, **kwargs)
+    env.seed(seed)
+    return env
+
+
+def build_model(config: dict[str, Any], env: Any, seed: int, tb_dir: Path | None):
+    from stable_baselines3 import PPO
+
+    ppo = dict(config["ppo"])
+    lr = ppo.get("learning_rate", 3e-4)
+    if isinstance(lr, str):
+        if not lr.startswith("lin_"):
+            raise SystemExit(f"learning_rate must be a number or 'lin_<x>', got {lr!r}")
+        ppo["learning_rate"] = LinearSchedule(float(lr[4:]))
+    policy_kwargs = dict(config.get("policy_kwargs") or {})
+    policy_kwargs["features_extractor_class"] = GameFeatures
+    policy_kwargs["features_extractor_kwargs"] = dict(config.get("features") or {})
+    return PPO(
+        "MlpPolicy",
+        env,
+        policy_kwargs=policy_kwargs,
+        seed=seed,
+        device="cpu",
+        tensorboard_log=None if tb_dir is None else str(tb_dir),
+        verbose=0,
+        **ppo,
+    )
+
+
+# ---- validation -------------------------------------------------------------------------------
+
+
+def validation_states(config: dict[str, Any], params: GameParams) -> npt.NDArray[np.float64]:
+    ev = config["eval"]
+    rng = np.random.default_rng(int(ev["seed"]))
+    distance = tuple(config["env_kwargs"].get("initial_distance", core.DEFAULT_INITIAL_DISTANCE))
+    return core.sample_initial_states(rng, params, int(ev["n_states"]), distance)
+
+
+def score_games(
+    capture_time: npt.NDArray[np.float64], values: npt.NDArray[np.float64], max_time: float
+) -> dict[str, float]:
+    """Capture rate and ``T / V`` statistics (``T`` = ``max_time`` where not captured)."""
+    t = np.where(np.isfinite(capture_time), capture_time, max_time)
+    ratio = t / values
+    return {
+        "capture_rate": float(np.mean(np.isfinite(capture_time))),
+        "ratio_mean": float(np.mean(ratio)),
+        "ratio_median": float(np.median(ratio)),
+        "ratio_max": float(np.max(ratio)),
+        "ratio_min": float(np.min(ratio)),
+    }
+
+
+def is_better(role: str, new: dict[str, float], old: dict[str, float] | None) -> bool:
+    """Pursuer: higher capture rate, then lower mean ratio. Evader: higher mean ratio."""
+    if old is None:
+        return True
+    if role == "pursuer":
+        return (new["capture_rate"], -new["ratio_mean"]) > (old["capture_rate"], -old["ratio_mean"])
+    return new["ratio_mean"] > old["ratio_mean"]
+
+
+# ---- the callback -----------------------------------------------------------------------------
+
+
+def _callback_class():
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class TrainingCallback(BaseCallback):
+        """Validation, atomic checkpoints (last ``keep``), the radius curriculum, stop on signal."""
+
+        def __init__(self, run: Run) -> None:
+            super().__init__()
+            self.run = run
+            self.next_eval = 0
+            self.next_ckpt = 0
+
+        def _on_training_start(self) -> None:
+            n = self.model.num_timesteps
+            ev, ck = (
+                int(self.run.config["eval"]["freq"]),
+                int(self.run.config["checkpoint"]["freq"]),
+            )
+            self.next_eval = (n // ev + 1) * ev
+            self.next_ckpt = (n // ck + 1) * ck
+
+        def _on_step(self) -> bool:
+            n = self.model.num_timesteps
+            radius = radius_at(self.run.config, n / self.run.total)
+            if radius is not None and radius != self.run.radius:
+                self.run.set_radius(self.training_env, radius)
+            if n >= self.next_eval:
+                self.next_eval += int(self.run.config["eval"]["freq"])
+                self.run.validate(self.model, self.logger)
+            if n >= self.next_ckpt:
+                self.next_ckpt += int(self.run.config["checkpoint"]["freq"])
+                self.run.checkpoint(self.model)
+            return not self.run.stop_requested
+
+    return TrainingCallback
+
+
+# ---- a run ------------------------------------------------------------------------------------
+
+
+class Run:
+    """One training run of one role: its directory, configuration, validation set and state."""
+
+    def __init__(
+        self, role: str, config: dict[str, Any], seed: int, run_dir: Path, opponent_label: str
+    ) -> None:
+        self.role = role
+        self.config = config
+        self.seed = seed
+        self.dir = run_dir
+        self.total = int(config["n_timesteps"])
+        self.opponent_label = opponent_label
+        self.stop_requested = False
+        self.radius: float | None = None
+        self.best: dict[str, float] | None = None
+        self.params = final_params(config)
+        self.dt = float(config["eval"].get("dt", config["env_kwargs"].get("dt", 0.01)))
+        self.val_states = validation_states(config, self.params)
+        from baselines.nash import value
+
+        self.val_values = np.asarray(value(self.val_states, self.params))
+        self.val_opponent: Any = None
+        self.t0 = time.perf_counter()
+        self.last_validated = -1
+
+    def set_radius(self, env: Any, radius: float) -> None:
+        params = env.get_attr("params")[0]
+        env.set_attr("params", dataclasses.replace(params, capture_radius=radius))
+        self.radius = radius
+
+    def validate(self, model: Any, logger: Any = None) -> dict[str, float]:
+        start = time.perf_counter()
+        learner = PPOPolicy(model, self.role)
+        opponent = self.val_opponent
+        if opponent is None:
+            spec = self.config["opponent"]
+            opponent = spec[0] if isinstance(spec, (list, tuple)) else spec
+        max_time = float(self.config["eval"]["max_time"])
+        pair = (learner, opponent) if self.role == "pursuer" else (opponent, learner)
+        result = play_batch(*pair, self.val_states, self.params, self.dt, max_time)
+        scores = score_games(result.capture_time, self.val_values, max_time)
+        scores["timesteps"] = model.num_timesteps
+        self.last_validated = model.num_timesteps
+        scores["wall_s"] = time.perf_counter() - self.t0
+        if logger is not None:
+            for key in ("capture_rate", "ratio_mean", "ratio_median"):
+                logger.record(f"eval/{key}", scores[key])
+        curve = self.dir / "curve.csv"
+        new = not curve.exists()
+        with open(curve, "a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(scores))
+            if new:
+                writer.writeheader()
+            writer.writerow(scores)
+        if is_better(self.role, scores, self.best):
+            self.best = scores
+            save_atomic(model, self.dir / "best.zip")
+        took = time.perf_counter() - start
+        print(
+            f"[{self.role} {model.num_timesteps}] capture {scores['capture_rate']:.3f} "
+            f"T/V mean {scores['ratio_mean']:.4f} median {scores['ratio_median']:.4f} "
+            f"(validation {took:.1f} s, wall {scores['wall_s']:.0f} s)",
+            flush=True,
+        )
+        return scores
+
+    def checkpoint(self, model: Any) -> Path:
+        path = save_atomic(model, self.dir / f"ckpt_{model.num_timesteps:010d}.zip")
+        keep = int(self.config["checkpoint"]["keep"])
+        for old in checkpoint_paths(self.dir)[:-keep]:
+            old.unlink()
+        self.write_metadata(model)
+        return path
+
+    def write_metadata(self, model: Any) -> None:
+        import stable_baselines3
+        import torch
+
+        meta = {
+            "role": self.role,
+            "env_id": ENV_IDS[self.role],
+            "seed": self.seed,
+            "opponent": self.opponent_label,
+            "num_timesteps": int(model.num_timesteps),
+            "config": self.config,
+            "best_validation": self.best,
+            "versions": {
+                "python": platform.python_version(),
+                "numpy": np.__version__,
+                "torch": torch.__version__,
+                "stable_baselines3": stable_baselines3.__version__,
+            },
+            "command": sys.argv,
+        }
+        tmp = self.dir / ".run.json.tmp"
+        tmp.write_text(json.dumps(meta, indent=2, default=str))
+        tmp.replace(self.dir / "run.json")
+
+
+def _install_signal_handlers(runs: list[Run]) -> dict[int, Any]:
+    def handler(signum: int, frame: Any) -> None:
+        print(f"\nsignal {signum}: stopping after this step and saving a checkpoint", flush=True)
+        for run in runs:
+            run.stop_requested = True
+
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        previous[sig] = signal.signal(sig, handler)
+    return previous
+
+
+def _seed_everything(seed: int) -> None:
+    import torch
+
+    torch.manual_seed(seed)  # SB3 seeds its own generators from the model's ``seed``
+
+
+def train_role(
+    role: str,
+    config: dict[str, Any],
+    seed: int,
+    run_dir: Path,
+    *,
+    resume: Path | None = None,
+    progress_bar: bool = True,
+    opponent: Any = None,
+    steps: int | None = None,
+    model: Any = None,
+) -> tuple[Any, Run, bool]:
+    """Train (or continue) one role. Returns ``(model, run, interrupted)``.
+
+    ``opponent`` (a policy object) replaces the configured one (self-play); ``steps`` trains that
+    many more steps instead of up to ``n_timesteps``; ``model`` continues a model in memory.
+    """
+    import torch
+
+    torch.set_num_threads(1)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    label = getattr(opponent, "name", None) or str(config["opponent"])
+    run = Run(role, config, seed, run_dir, label)
+    if opponent is not None:
+        run.val_opponent = opponent
+    if resume is not None:
+        model = load_ppo(resume)  # a CheckpointError here leaves the run directory untouched
+        if model.observation_space.shape != (core.OBSERVATION_SIZE,):
+            raise CheckpointError(f"{resume} is not a pe_env checkpoint")
+    done = 0 if model is None else int(model.num_timesteps)
+    if steps is not None:
+        run.total = done + int(steps)
+        config = dict(config, n_timesteps=run.total)
+        run.config = config
+    env_seed = seed + done  # a resumed run does not replay the episodes it has seen
+    env = build_vec_env(config, role, opponent or config["opponent"], env_seed, done / run.total)
+    _seed_everything(env_seed)
+    if model is None:
+        model = build_model(config, env, seed, run_dir / "tb")
+    else:
+        model.set_env(env)
+        model.tensorboard_log = str(run_dir / "tb")
+    run.radius = radius_at(config, done / run.total)
+    run.t0 = time.perf_counter()
+    curve = run_dir / "curve.csv"
+    if curve.exists():  # a resumed run keeps its best-so-far
+        with open(curve) as f:
+            rows = list(csv.DictReader(f))
+        for row in rows:
+            scores = {k: float(v) for k, v in row.items()}
+            if is_better(role, scores, run.best):
+                run.best = scores
+    previous = _install_signal_handlers([run])
+    remaining = run.total - done
+    try:
+        if remaining > 0:
+            model.learn(
+                total_timesteps=remaining,
+                callback=_callback_class()(run),
+                reset_num_timesteps=False,
+                tb_log_name="PPO",
+                progress_bar=progress_bar,
+            )
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+    interrupted = run.stop_requested and model.num_timesteps < run.total
+    run.checkpoint(model)
+    if not interrupted:
+        if run.last_validated != model.num_timesteps:
+            run.validate(model, None)
+        save_atomic(model, run_dir / "final.zip")
+    run.write_metadata(model)
+    return model, run, interrupted
+
+
+def resume_path(path: Path) -> Path:
+    """A checkpoint file, or a run directory's latest ``ckpt_*.zip``."""
+    if path.is_dir():
+        found = checkpoint_paths(path)
+        if not found:
+            raise CheckpointError(f"{path} holds no ckpt_*.zip checkpoint to resume from")
+        return found[-1]
+    return path
+
+
+def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
+    """Alternating self-play: each round trains the pursuer against the evader's frozen latest
+    policy, then the evader against the pursuer's. Round 0's opponents are the configured ones."""
+    base = Path(args.run_dir)
+    configs = {role: load_config(role, args.hyperparams, overrides) for role in ENV_IDS}
+    models: dict[str, Any] = {"pursuer": None, "evader": None}
+    for role, init in (("pursuer", args.init_pursuer), ("evader", args.init_evader)):
+        if init:
+            models[role] = load_ppo(init)
+    for k in range(args.rounds):
+        for role in ("pursuer", "evader"):
+            other = models[OTHER[role]]
+            opponent = (
+                None if other is None else PPOPolicy(other, OTHER[role], name=f"ppo_{OTHER[role]}")
+            )
+            print(
+                f"self-play round {k}: {role} vs {opponent or configs[role]['opponent']}",
+                flush=True,
+            )
+            models[role], _, interrupted = train_role(
+                role,
+                configs[role],
+                args.seed + 1000 * k,
+                base / role,
+                progress_bar=not args.no_progress,
+                opponent=opponent,
+                steps=args.round_steps,
+                model=models[role],
+            )
+            save_atomic(models[role], base / role / f"round_{k}.zip")
+            if interrupted:
+                return
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--role", choices=sorted(ENV_IDS), default="pursuer")
+    parser.add_argument("--opponent", help="override the configured opponent (name or .zip)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--run-dir", help="default: runs/<role>_s<seed>")
+    parser.add_argument("--hyperparams", default=str(HYPERPARAMS))
+    parser.add_argument(
+        "--set", nargs="*", default=[], metavar="KEY=VALUE", help="override hyperparameters"
+    )
+    parser.add_argument(
+        "--resume", help="a checkpoint .zip or a run directory (its latest checkpoint)"
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--self-play", action="store_true")
+    parser.add_argument("--rounds", type=int, default=4, help="self-play rounds")
+    parser.add_argument("--round-steps", type=int, default=200_000, help="steps per role per round")
+    parser.add_argument("--init-pursuer", help="self-play: start the pursuer from this checkpoint")
+    parser.add_argument("--init-evader", help="self-play: start the evader from this checkpoint")
+    args = parser.parse_args(argv)
+    overrides = parse_overrides(args.set)
+    if args.opponent:
+        overrides["opponent"] = args.opponent
+    try:
+        if args.self_play:
+            args.run_dir = args.run_dir or f"runs/selfplay_s{args.seed}"
+            self_play(args, overrides)
+            return 0
+        if args.resume:
+            checkpoint = resume_path(Path(args.resume))
+            run_dir = Path(args.run_dir) if args.run_dir else checkpoint.parent
+            meta_path = checkpoint.parent / "run.json"
+            if not meta_path.exists():
+                raise CheckpointError(
+                    f"{meta_path} is missing: cannot tell how {checkpoint} was trained"
+                )
+            meta = json.loads(meta_path.read_text())
+            config = nested_update(meta["config"], overrides)
+            _, _, interrupted = train_role(
+                meta["role"], config, int(meta["seed"]), run_dir, resume=checkpoint,
+                progress_bar=not args.no_progress,
+            )  # fmt: skip
+        else:
+            config = load_config(args.role, args.hyperparams, overrides)
+            run_dir = Path(args.run_dir or f"runs/{args.role}_s{args.seed}")
+            _, _, interrupted = train_role(
+                args.role, config, args.seed, run_dir, progress_bar=not args.no_progress
+            )
+    except CheckpointError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return 130 if interrupted else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
