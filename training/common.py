@@ -1,15 +1,14 @@
 """What training and evaluation share: the policy's input scaling, the shaping potential, PPO
 checkpoints as game policies, the batched evaluation rollout, and atomic checkpoint files.
 
-Everything here acts through the environments' own engine (:class:`pe_env.GameBatch`) and
-observation function (:func:`pe_env.core.observe_clipped`), so a PPO policy sees in evaluation and
-as an opponent exactly what it saw as a learner.
+Everything here acts through the environments' own engine (:func:`pe_env.rollout.batch_rollout`,
+on :func:`pe_env.core.transition`) and observation function (:func:`pe_env.core.observe_clipped`),
+so a PPO policy sees in evaluation and as an opponent exactly what it saw as a learner.
 """
 
 from __future__ import annotations
 
 import io
-import math
 import os
 import re
 import zipfile
@@ -27,7 +26,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from pe_env import core
 from pe_env.params import GameParams
 from pe_env.policy import Policy, as_state_batch, make_policy
-from pe_env.vector_env import GameBatch
+from pe_env.rollout import batch_rollout
 
 __all__ = [
     "CheckpointError",
@@ -326,69 +325,24 @@ def play_batch(
 ) -> BatchResult:
     """Play ``N`` games at once, one from each initial state, until capture or ``max_time``.
 
-    The games are those of :func:`pe_env.rollout.rollout` (the same engine, the same capture
-    test), played in one :class:`pe_env.GameBatch` of the pursuer's role against the evader
-    policy; the pursuer acts on the batch's raw states. ``tests/test_training.py`` checks the
-    capture times against :func:`pe_env.rollout.rollout`.
+    A thin layer over :func:`pe_env.rollout.batch_rollout` (the one batched game engine: the
+    env's physics and capture test, one policy call per step for the whole batch) that also
+    accepts PPO checkpoints as players (:func:`make_opponent`). ``record`` keeps the states of the
+    first ``record`` games. ``tests/test_training.py`` checks the capture times against
+    :func:`pe_env.rollout.rollout`.
     """
     states = np.asarray(initial_states, dtype=np.float64).reshape(-1, 6)
-    n = len(states)
-    distance = float(np.max(np.hypot(*(states[:, 4:6] - states[:, 0:2]).T)))
-    horizon = core.horizon_steps(dt, max_time) * dt
-    max_distance = core.default_max_distance(
-        params, horizon, max(distance, core.DEFAULT_INITIAL_DISTANCE[1])
+    episodes = batch_rollout(
+        params,
+        make_opponent(pursuer, "pursuer", params, dt),
+        make_opponent(evader, "evader", params, dt),
+        states,
+        dt,
+        max_time,
+        record=bool(record),
     )
-    evader_policy = make_opponent(evader, "evader", params, dt)
-    pursuer_policy = make_opponent(pursuer, "pursuer", params, dt)
-
-    def batch(rows_states: FloatArray) -> GameBatch:
-        games = GameBatch(
-            len(rows_states),
-            "pursuer",
-            evader_policy,
-            params=params,
-            dt=dt,
-            max_time=max_time,
-            max_distance=max_distance,
-        )
-        games.reset_rows(None, rows_states)
-        return games
-
-    games = batch(states)
-    pursuer_policy.reset(games.states.copy())
-    # Memoryless policies (and only they) allow dropping ended games from the batch.
-    compact = not record and all(_memoryless(p) for p in (pursuer_policy, evader_policy))
-    live = np.arange(n)  # the original index of each row of ``games``
-    done = np.zeros(n, dtype=bool)
-    capture_time = np.full(n, math.inf)
-    frames = [games.states[:record].copy()] if record else None
-    while not done.all():
-        actions = pursuer_policy.act(games.states.copy())
-        _, terminated, truncated = games.play(actions)
-        # Ended games are played on by the batch; only their first ending counts.
-        captured_now = terminated & ~done[live]
-        capture_time[live[captured_now]] = games.capture_time[captured_now]
-        if frames is not None:
-            frame = games.states[:record].copy()
-            frame[done[:record]] = frames[-1][done[:record]]
-            frames.append(frame)
-        done[live] |= terminated | truncated
-        keep = ~done[live]
-        if compact and keep.any() and keep.sum() <= len(live) // 2:
-            # the same games, continued in a smaller batch (same time and step counters)
-            old = games
-            games = batch(old.states[keep])
-            games.time[:] = old.time[keep]
-            games.steps[:] = old.steps[keep]
-            live = live[keep]
-    return BatchResult(states, capture_time, None if frames is None else np.stack(frames))
-
-
-def _memoryless(policy: Any) -> bool:
-    """Whether ``policy`` acts on the current state alone (no plan, no memory, no generator)."""
-    from baselines.policies import _Stateless
-
-    return isinstance(policy, (PPOPolicy, _Stateless))
+    frames = None if episodes.states is None else episodes.states[:, :record].copy()
+    return BatchResult(states, episodes.capture_time, frames)
 
 
 def nested_update(config: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
