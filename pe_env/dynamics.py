@@ -537,23 +537,30 @@ def _rows_of(a: FloatArray, lo: int, hi: int) -> FloatArray:
     return block if block.strides[1] == block.itemsize else np.ascontiguousarray(block)
 
 
-def _prepare(state: ArrayLike, thrust: ArrayLike, evader_velocity: ArrayLike, t: ArrayLike):
+def _checked_batch(state: ArrayLike, u_shape: tuple, w_shape: tuple, t: ArrayLike):
+    """``(state, n, t)``: the (N, 6) float64 state, its N, and ``t`` as a float or an (N,)
+    contiguous array, after checking that the controls' shapes are (N, 2)."""
     state = np.asarray(state, dtype=np.float64)
-    u = np.asarray(thrust, dtype=np.float64)
-    w = np.asarray(evader_velocity, dtype=np.float64)
     if state.ndim != 2 or state.shape[1] != 6:
         raise ValueError(f"state must have shape (N, 6), got {state.shape}")
     n = state.shape[0]
-    if u.shape != (n, 2) or w.shape != (n, 2):
+    if u_shape != (n, 2) or w_shape != (n, 2):
         raise ValueError(
             f"thrust and evader_velocity must have shape ({n}, 2) to match state, got "
-            f"{u.shape} and {w.shape}"
+            f"{u_shape} and {w_shape}"
         )
     t = np.asarray(t, dtype=np.float64)
     if t.ndim:
         t = np.ascontiguousarray(np.broadcast_to(t, (n,)))
     else:
         t = float(t)
+    return state, n, t
+
+
+def _prepare(state: ArrayLike, thrust: ArrayLike, evader_velocity: ArrayLike, t: ArrayLike):
+    u = np.asarray(thrust, dtype=np.float64)
+    w = np.asarray(evader_velocity, dtype=np.float64)
+    state, n, t = _checked_batch(state, u.shape, w.shape, t)
     return state, u, w, n, t
 
 
@@ -707,21 +714,7 @@ def step(
 
 
 def _prepare_step(state, u, w, dt):
-    state = np.asarray(state, dtype=np.float64)
-    if state.ndim != 2 or state.shape[1] != 6:
-        raise ValueError(f"state must have shape (N, 6), got {state.shape}")
-    n = state.shape[0]
-    if u.a.shape != (n, 2) or w.a.shape != (n, 2):
-        raise ValueError(
-            f"thrust and evader_velocity must have shape ({n}, 2) to match state, got "
-            f"{u.a.shape} and {w.a.shape}"
-        )
-    dt = np.asarray(dt, dtype=np.float64)
-    if dt.ndim:
-        dt = np.ascontiguousarray(np.broadcast_to(dt, (n,)))
-    else:
-        dt = float(dt)
-    return state, n, dt
+    return _checked_batch(state, u.a.shape, w.a.shape, dt)
 
 
 def _step(state, u, w, dt, params):
