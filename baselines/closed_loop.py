@@ -22,18 +22,27 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
 from baselines.exploit import RANDOM_PARAMS, ScheduledEvader, random_states
 from baselines.nash import solve
-from baselines.policies import NashEvaderOpenLoop
+from baselines.policies import NashEvader, NashEvaderOpenLoop
 from pe_env.params import SCENARIOS, GameParams
 from pe_env.policy import Policy, RandomPolicy
 from pe_env.rollout import batch_rollout
 
-__all__ = ["SUITE", "evader_suite", "main", "study_states", "suite_capture_times"]
+__all__ = [
+    "LEARNED",
+    "RADIUS_AWARE_NASH",
+    "SUITE",
+    "evader_suite",
+    "main",
+    "study_states",
+    "suite_capture_times",
+]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -49,7 +58,24 @@ SUITE = (
     "Nash then late turn",
     "random",
 )
-"""The evader kinds of :func:`evader_suite`."""
+"""The evader kinds of :func:`evader_suite` (and ``LEARNED`` where the shipped agent loads)."""
+
+RADIUS_AWARE_NASH = "Nash re-planned, radius-aware"
+"""The Nash evader re-planned with ``solve`` at the game's capture radius
+(``NashEvader(..., radius_aware=True)``; the registered ``"nash"`` evader plans with point
+capture): not in :data:`SUITE`."""
+
+LEARNED = "learned (PPO)"
+LEARNED_EVADER = (
+    Path(__file__).resolve().parent.parent / "training" / "pretrained" / "evader_ppo.zip"
+)
+"""The shipped PPO evader, the suite's learned member (``training/pretrained``)."""
+
+
+def _learned_evader() -> Policy:
+    from training.common import PPOPolicy  # torch and stable-baselines3: only when asked for
+
+    return PPOPolicy(str(LEARNED_EVADER), "evader")
 
 
 class _Stack:
@@ -84,13 +110,19 @@ def evader_suite(
     copies of ``states`` (``np.tile(states, (copies, 1))``):
 
     * "straight lines": full speed along 16 headings about the initial line of sight P -> E;
-    * "pure evasion", "Nash open loop" (θE*(x0) held), "Nash re-planned" (``nash``);
+    * "pure evasion", "Nash open loop" (θE*(x0) held), "Nash re-planned" (the paper's evader
+      re-planned every step, point capture: :class:`NashEvader` with ``capture_radius = 0``);
+    * :data:`RADIUS_AWARE_NASH` (not in :data:`SUITE`): the Nash evader re-planned with
+      ``solve`` honouring the game's capture radius (about 10x slower per solve);
     * "Nash then late turn": θE*(x0) until a fraction of V(x0), then a turn by an angle
       (:data:`_LATE_TURNS`: 90° either way at 0.6 V, 90° and 180° at 0.8 V, 135° at 0.9 V);
-    * "random": actions uniform in the unit disk (seeded).
+    * "random": actions uniform in the unit disk (seeded);
+    * :data:`LEARNED` (only where ``training/pretrained/evader_ppo.zip`` exists): the shipped PPO
+      evader, deterministic.
     """
     n = len(states)
-    sol = solve(states, params.replace(capture_radius=0.0))
+    point = params.replace(capture_radius=0.0)
+    sol = solve(states, point)
     value = np.atleast_1d(sol.capture_time)
     the = np.atleast_1d(sol.evader_heading)
     los = np.arctan2(states[:, 5] - states[:, 1], states[:, 4] - states[:, 0])
@@ -100,17 +132,21 @@ def evader_suite(
     turn_h = np.concatenate(
         [np.stack([the, the + math.radians(deg)], axis=1) for _, deg in _LATE_TURNS]
     )
-    return {
+    suite = {
         "straight lines": (k, lambda: ScheduledEvader(params, dt, np.zeros((n * k, 0)), straight)),
         "pure evasion": (1, lambda: "pure_evasion"),
         "Nash open loop": (1, lambda: NashEvaderOpenLoop(params, dt)),
-        "Nash re-planned": (1, lambda: "nash"),
+        "Nash re-planned": (1, lambda: NashEvader(point, dt)),
+        RADIUS_AWARE_NASH: (1, lambda: NashEvader(params, dt, radius_aware=True)),
         "Nash then late turn": (
             len(_LATE_TURNS),
             lambda: ScheduledEvader(params, dt, turn_t, turn_h),
         ),
         "random": (1, lambda: RandomPolicy(params, seed=seed)),
     }
+    if LEARNED_EVADER.is_file():
+        suite[LEARNED] = (1, _learned_evader)
+    return suite
 
 
 def suite_capture_times(
@@ -196,16 +232,19 @@ def _suite_table(
     pursuers: Sequence[str],
     dt: float,
     max_time: float,
+    radius_aware: bool = False,
 ) -> None:
     print(f"max (median) T / V(x0) against each evader kind; dt {dt:g}, max_time {max_time:g} s")
-    print("| states | pursuer | " + " | ".join(SUITE) + " |")
-    print("|---|---|" + "---|" * len(SUITE))
+    kinds = (*SUITE, LEARNED) if LEARNED_EVADER.is_file() else SUITE
+    kinds = (*kinds, RADIUS_AWARE_NASH) if radius_aware else kinds
+    print("| states | pursuer | " + " | ".join(kinds) + " |")
+    print("|---|---|" + "---|" * len(kinds))
     for label, params, states in cases:
         value = np.atleast_1d(solve(states, params.replace(capture_radius=0.0)).capture_time)
         for pursuer in pursuers:
-            times = suite_capture_times(pursuer, states, params, dt, max_time)
+            times = suite_capture_times(pursuer, states, params, dt, max_time, kinds)
             cells = []
-            for kind in SUITE:
+            for kind in kinds:
                 ratio = times[kind] / value
                 cells.append(f"{_fmt(ratio.max())} ({_fmt(float(np.median(ratio)))})")
             print(f"| {label} | {pursuer} | " + " | ".join(cells) + " |", flush=True)
@@ -223,6 +262,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--capture-radius", type=float, default=0.01)
     parser.add_argument("--max-time", type=float, default=30.0)
     parser.add_argument("--pursuers", nargs="*", default=["nash", "nash_paper"])
+    parser.add_argument(
+        "--radius-aware-nash",
+        action="store_true",
+        help=f"add the {RADIUS_AWARE_NASH!r} evader to the suite table (slow)",
+    )
     args = parser.parse_args(argv)
     r = args.capture_radius
     if args.only in (None, "nash-vs-nash"):
@@ -243,7 +287,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                 random_states(args.suite_states, args.seed),
             )
         )
-        _suite_table(cases, args.pursuers, args.dt, args.max_time)
+        bounds_i = SCENARIOS["I"].params
+        cases.append(
+            (
+                f"random, Scenario I bounds ({args.suite_states}, seed {args.seed})",
+                bounds_i.replace(capture_radius=r),
+                random_states(args.suite_states, args.seed, bounds_i),
+            )
+        )
+        _suite_table(cases, args.pursuers, args.dt, args.max_time, args.radius_aware_nash)
     return 0
 
 

@@ -74,10 +74,49 @@ critical point where ``|Γ|`` is at rounding level counts as a double root (a ta
 rounding would turn into a complex pair), so nothing near-double is dropped, and no root filter
 of the form ``t >= 2 v̄E/āP`` (Algorithm 1, notes items 1 and 5) is used.
 
-Capture radius: **point capture**. ``params.capture_radius`` only decides the states that are
-captured already (``|xP - xE| <= r`` gives V = 0); elsewhere V is the point-capture value. The
-circular arc and the tangency quartics are written for a radius (``R_P + r``), but the saturated
-arc would need its offset curve (a non-quadratic root per heading), which is not implemented.
+Capture radius
+--------------
+With ``params.capture_radius = r > 0`` the pursuer captures when within r of the evader, so the
+region to reach at time t is R(t) dilated by r (the points within r of it), and
+
+    T_r(θE) = the first t with dist(xE + v̄E t u_E, R(t)) <= r,   V = sup over θE of T_r(θE).
+
+(``r = 0`` is the point capture above; states already within r have V = 0.) The dilated
+boundary is the outer offset curve of X(θ, t): the circular arc becomes the circle of radius
+``ā_P t²/2 + r`` (the tangency quartics and eq. (queq) take the r, and their roots keep the same
+selection: a valid contact direction), but the saturated arc's offset is no longer a line in t per
+heading, so the contact curve Z has no quadratic (t2t) and the three tiers (grid, certificate,
+full search), which are built on it, are not reused. ``r`` enters instead through the simpler
+formulation, evaluated exactly:
+
+* **Dilated first contact** (``_Lines``) of an evader line: the first root of the quartic
+  ``|xE + v̄E t u_E - c(t)| = ā_P t²/2 + r`` at which the contact direction is unsaturated, or a
+  coasting trajectory: after its cap it moves on the straight line ``O + W s`` relative to the
+  evader (eq. (op')), which enters the r-disk at the smaller root of a quadratic,
+  ``s_lo = -O·W/|W|² - sqrt(r² - χ²)/|W|`` (``χ``: its miss distance), valid where
+  ``|χ| <= r`` and the exit ``s_hi >= t_θ``. The earliest over thrust headings is a minimum,
+  not a sign change: the intervals ``|χ| <= r`` are found on a grid of 64 headings (plus 14 round
+  the perpendiculars to v, where near the cap t_θ has a kink and the outward headings a plateau
+  of identical coasting lines), including intervals narrower than the grid (a zero of χ, or a
+  dip of ``|χ|`` below r, between two samples), and ``max(s_lo, t_θ)`` is minimised by golden
+  sections round each discrete local minimum. Minima whose sample is 25% later than the best
+  contact known are not refined. Headings: θP* is the trajectory whose position at V is the
+  nearest point of R(V) to the capture point (at distance exactly r), case 1 if it is on the
+  unsaturated arc.
+* **Supremum over θE** (``_solve_dilated``): 64 evader headings, then zooms (9 headings over
+  ``± h``, h / 4 per level, with a parabola through the best three) round the grid's largest
+  local maxima (at most 3, within 80% of the best) and round the point-capture θE*, and a
+  search onto a jump of T_r (7 headings a step, the bracket shrinking 8-fold: a fold, where the
+  supremum is the limit from the high side).
+  This is a search, not a certificate: it is checked against the brute force of
+  ``tests/bruteforce.py`` (the same definition with polygons and a rigorous branch and bound in
+  time), to 1e-5 relative on 113 states (radii 0.01 to 1, five parameter sets, both cases, the
+  hard families), and against a closed form (a disk region).
+
+It costs ~110 dilated first contacts per state (against ~1 line and a 48-heading grid for most
+point-capture states), so ``solve`` with ``r > 0`` is ~35 times slower than with ``r = 0``
+(docs/solver.md, "Capture radius"). ``r = 0`` runs the tiers alone, unchanged. A radius below
+1e-12 natural lengths counts as point capture.
 """
 
 from __future__ import annotations
@@ -133,6 +172,28 @@ _CHUNK_FULL = 512
 # Worker threads for large batches.
 _THREADS = 2
 _TWO_PI = 2.0 * np.pi
+# Capture radius r > 0 (see the module docstring): thrust headings sampled per evader line for
+# the dilated first contact (plus 14 round the perpendiculars to v), evader headings of the first
+# grid, the grid's local maxima zoomed into (besides the point-capture heading) and the fraction
+# of the best sample they must reach, zoom levels, steps and headings per step of the search onto
+# a jump, golden-section steps, states per block.
+_N_DILATED = 64
+_N_EVADER_GRID = 64
+_N_ZOOM_SEEDS = 3
+_SEED_FLOOR = 0.8
+_ZOOM_LEVELS = 14
+_BISECT_STEPS = 9
+_BISECT_POINTS = 7
+_GOLDEN_ITER = 26
+_CHUNK_DILATED = 128
+# Saturated contacts whose best sample is later than this times the best known are not refined.
+_LATE = 1.25
+# A radius below this (scaled) is point capture: it changes V by less than ~1e-12 relative.
+_MIN_RADIUS = 1e-12
+# A distance below this (scaled, but not 0) is solved at this distance in the same direction:
+# the squared distances the tiers use would underflow, and V is continuous in the distance for
+# d > 0 (V(d) - V(0+) = O(sqrt(d)), ~1e-75 here; V(0+) need not be 0: a fleeing evader).
+_COINCIDENT = 1e-150
 
 
 @dataclass(frozen=True)
@@ -144,10 +205,12 @@ class NashSolution:
     intercept time (within ~1e-9 relative of the supremum).
 
     Attributes:
-        capture_time: the game value V(x), seconds; ``()`` or ``(N,)`` (point capture, zero
-            where the agents are within ``capture_radius`` already).
+        capture_time: the game value V(x), seconds; ``()`` or ``(N,)`` (with the capture
+            radius: the pursuer's region dilated by it; zero where the agents are within
+            ``capture_radius`` already).
         pursuer_heading: thrust direction θP* (rad, in (-π, π]) of the bang-coast trajectory that
-            meets the evader at V.
+            meets the evader at V (with a capture radius r: whose position at V is the nearest
+            point of the region to ``capture_point``, r from it).
         evader_heading: the maximising evader heading θE* (rad).
         case: 1 if the capture comes before the pursuer reaches its top speed along θP*
             (``V <= t_θ(θP*)``), else 2. ``int`` or ``(N,)`` int array.
@@ -245,6 +308,33 @@ def _circle_points(dx, dy, vx, vy, e, r, tau, sign):
     valid = (h2 >= 0.0) & (dist > 0.0) & (tcap >= tau * (1.0 - 1e-12))
     margin = np.minimum(h2 / (re * re + 1e-300), (tcap - tau) / (tcap + tau + 1e-300))
     return np.arctan2(my, mx), mx, my, valid, margin
+
+
+def _circle_contact(dx, dy, vx, vy, wx, wy, r, tmax):
+    """First contact of evader lines with the unsaturated (circular) arc dilated by ``r``.
+
+    The roots of ``|D + w s| = s²/2 + r`` (``D = -d``, ``w = e u_E - v``; a quartic) up to
+    ``tmax`` at which the contact direction from ``c(s)`` is still unsaturated (its cap time
+    ``>= s``). Returns ``(t, thp)``, each (q,): the earliest such root (``inf`` if none) and the
+    thrust heading of that contact.
+    """
+    rts = _quartic_roots(
+        dx * dx + dy * dy - r * r,
+        -2.0 * (dx * wx + dy * wy),
+        wx * wx + wy * wy - r,
+        np.zeros(len(dx)),
+        tmax * (1.0 + 1e-9),
+    )
+    s = np.where(np.isnan(rts), 0.0, rts)
+    relx = -dx[:, None] + wx[:, None] * s
+    rely = -dy[:, None] + wy[:, None] * s
+    rn = np.hypot(relx, rely)
+    rn = np.where(rn > 0.0, rn, 1.0)
+    _, _, tc = _cap_terms(vx[:, None], vy[:, None], relx / rn, rely / rn)
+    s_circ = np.where(~np.isnan(rts) & (tc >= s * (1.0 - 1e-12)), s, np.inf)
+    j = np.argmin(s_circ, axis=1)
+    ar = np.arange(len(dx))
+    return s_circ[ar, j], np.arctan2(rely[ar, j], relx[ar, j])
 
 
 def _wrap(a):
@@ -667,27 +757,11 @@ class _Block:
             (unsaturated) arc, else 2, and the pursuer's thrust heading of the contact.
         """
         e, r = self.e, self.r
-        q = len(rows)
         uex, uey = np.cos(the), np.sin(the)
         dx, dy, vx, vy = self.dx[rows], self.dy[rows], self.vx[rows], self.vy[rows]
         # Circular arc: |D + w s| = s²/2 + r, D = xE - xP = -d, w = e u_E - v.
         wx, wy = e * uex - vx, e * uey - vy
-        c0 = dx * dx + dy * dy - r * r
-        c1 = -2.0 * (dx * wx + dy * wy)
-        c2 = wx * wx + wy * wy - r
-        rts = _quartic_roots(c0, c1, c2, np.zeros(q), self.tmax[rows] * (1.0 + 1e-9))
-        s = np.where(np.isnan(rts), 0.0, rts)
-        relx = -dx[:, None] + wx[:, None] * s
-        rely = -dy[:, None] + wy[:, None] * s
-        rn = np.hypot(relx, rely)
-        rn = np.where(rn > 0.0, rn, 1.0)
-        _, _, tc = _cap_terms(vx[:, None], vy[:, None], relx / rn, rely / rn)
-        okc = ~np.isnan(rts) & (tc >= s * (1.0 - 1e-12))
-        s_circ = np.where(okc, s, np.inf)
-        j = np.argmin(s_circ, axis=1)
-        ar = np.arange(q)
-        t_circ = s_circ[ar, j]
-        thp_circ = np.arctan2(rely[ar, j], relx[ar, j])
+        t_circ, thp_circ = _circle_contact(dx, dy, vx, vy, wx, wy, r, self.tmax[rows])
         t_sat, thp_sat = self._sat_contact(rows, uex, uey, skip, below)
         sat_first = t_sat < t_circ
         t = np.where(sat_first, t_sat, t_circ)
@@ -1595,6 +1669,414 @@ def _full_search(blk, todo):
 
 
 # --------------------------------------------------------------------------------------------
+# Capture radius r > 0: the supremum over evader headings of the exact dilated first contact
+# --------------------------------------------------------------------------------------------
+
+
+def _dilated_terms(dx, dy, vx, vy, e, r, uex, uey, ux, uy):
+    """A saturated trajectory (thrust along u, then coast) against the evader line along u_E.
+
+    After the cap the relative position pursuer - evader is ``O + W s`` with ``W = p - e u_E``
+    (eq. (op')), a straight line. Returns ``(chi, s_lo, s_hi, t_θ)``: the signed miss distance
+    ``chi = (O × W)/|W|`` of that line from the evader, and the times at which it enters and
+    leaves the disk of radius r about the evader (meaningful where ``|chi| <= r``).
+    """
+    ox, oy, px, py, tcap = _sat_terms(dx, dy, vx, vy, ux, uy)
+    return (*_entry_exit(ox, oy, px, py, e, r, uex, uey), tcap)
+
+
+def _entry_exit(ox, oy, px, py, e, r, uex, uey):
+    """``(chi, s_lo, s_hi)`` of ``_dilated_terms`` from the saturated terms ``O``, ``p``."""
+    wx = px - e * uex
+    wy = py - e * uey
+    w2 = wx * wx + wy * wy
+    wn = np.sqrt(w2)
+    chi = (ox * wy - oy * wx) / wn
+    mid = -(ox * wx + oy * wy) / w2
+    half = np.sqrt(np.maximum(r * r - chi * chi, 0.0)) / wn
+    return chi, mid - half, mid + half
+
+
+def _thrust_grid(dx, dy, vx, vy):
+    """Per state: the thrust headings the dilated first contact scans, sorted, ``(n, K)``, with
+    their cyclic neighbours and the saturated terms ``(O, p, t_θ)`` there.
+
+    Uniform headings, and extra ones round the two perpendiculars to v: near the cap t_θ changes
+    fast there (on the cap it has a kink, with a plateau of identical coasting trajectories on the
+    outward side), at ψ⊥ + w {0, ±1, ±3, ±10}, w = sqrt(1 - |v|²) clipped to [1e-4, step/4].
+    """
+    n = len(dx)
+    k = _N_DILATED
+    step = _TWO_PI / k
+    spare = np.maximum(1.0 - (vx * vx + vy * vy), 0.0)
+    w = np.clip(np.sqrt(spare), 1e-4, 0.25 * step)
+    psi = np.arctan2(vy, vx)
+    offs = np.array([0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0])
+    extra = np.concatenate(
+        [psi[:, None] + side + w[:, None] * offs[None, :] for side in (0.5 * np.pi, -0.5 * np.pi)],
+        axis=1,
+    )
+    base = -np.pi + step * (np.arange(k) + 0.5)
+    th = np.sort(np.concatenate([np.broadcast_to(base, (n, k)), _wrap(extra)], axis=1), axis=1)
+    th_prev = np.concatenate([th[:, -1:] - _TWO_PI, th[:, :-1]], axis=1)
+    th_next = np.concatenate([th[:, 1:], th[:, :1] + _TWO_PI], axis=1)
+    sat = _sat_terms(dx[:, None], dy[:, None], vx[:, None], vy[:, None], np.cos(th), np.sin(th))
+    return th, th_prev, th_next, sat
+
+
+def _golden_min(fun, lo, hi, n_iter=_GOLDEN_ITER):
+    """Golden-section minimum of ``fun`` (vectorised over rows) on ``[lo, hi]``: ``(x, f)``,
+    the best point evaluated (so a minimum at a kink or at an end of the bracket is found too)."""
+    g = 0.5 * (np.sqrt(5.0) - 1.0)
+    x1 = hi - g * (hi - lo)
+    x2 = lo + g * (hi - lo)
+    f1, f2 = fun(x1), fun(x2)
+    for _ in range(n_iter):
+        left = f1 <= f2
+        hi = np.where(left, x2, hi)
+        lo = np.where(left, lo, x1)
+        xn = np.where(left, hi - g * (hi - lo), lo + g * (hi - lo))
+        fn = fun(xn)
+        x2, f2, x1, f1 = (
+            np.where(left, x1, xn),
+            np.where(left, f1, fn),
+            np.where(left, xn, x2),
+            np.where(left, fn, f2),
+        )
+    return np.where(f1 <= f2, x1, x2), np.minimum(f1, f2)
+
+
+class _Lines:
+    """Straight-line evaders (one state each, scaled units) and their dilated first contact."""
+
+    def __init__(self, dx, dy, vx, vy, e, r, the, grid=None):
+        """``grid``: optional ``(index, _thrust_grid(...))`` of the lines' states (index: the
+        state of each line), so that the lines of one state share its thrust-heading scan."""
+        self.dx, self.dy, self.vx, self.vy = dx, dy, vx, vy
+        self.e, self.r = e, r
+        self.uex, self.uey = np.cos(the), np.sin(the)
+        self.tmax = 1.0 + np.minimum(np.hypot(vx, vy), 1.0)
+        self.grid = grid
+
+    def terms(self, i, theta):
+        """``_dilated_terms`` of lines ``i`` (broadcast with ``theta``) at thrust headings θ."""
+        return _dilated_terms(
+            self.dx[i],
+            self.dy[i],
+            self.vx[i],
+            self.vy[i],
+            self.e,
+            self.r,
+            self.uex[i],
+            self.uey[i],
+            np.cos(theta),
+            np.sin(theta),
+        )
+
+    def objective(self, i, theta):
+        """``(G, valid)``: the capture time of trajectory θ after its cap, ``max(s_lo, t_θ)``,
+        where the line enters the r-disk while or after the pursuer coasts (``s_hi >= t_θ``),
+        continued past that by ``2 t_θ - s_hi`` (not a capture: ``valid`` False); ``+inf``
+        where the line misses the disk."""
+        chi, s_lo, s_hi, tcap = self.terms(i, theta)
+        inside = np.abs(chi) <= self.r
+        late = s_hi >= tcap
+        g = np.where(late, np.maximum(s_lo, tcap), 2.0 * tcap - s_hi)
+        return np.where(inside, g, np.inf), inside & late
+
+    def margin(self, i, theta):
+        """``r - |chi|``: ``>= 0`` where the line passes within r of the trajectory."""
+        return self.r - np.abs(self.terms(i, theta)[0])
+
+    def first_contact(self):
+        """``(T, case, thp)`` of every line: the first time the evader is within r of the
+        pursuer's region (``inf`` if none is found), 1 if on the unsaturated arc, else 2, and the
+        thrust heading of the trajectory that gets there."""
+        e, r = self.e, self.r
+        dx, dy, vx, vy = self.dx, self.dy, self.vx, self.vy
+        # Unsaturated arc: |D + w s| = s²/2 + r (D = xE - xP, w = e u_E - v), the first root at
+        # which the direction from c(s) to the evader is still unsaturated.
+        wx, wy = e * self.uex - vx, e * self.uey - vy
+        t_circ, thp_circ = _circle_contact(dx, dy, vx, vy, wx, wy, r, self.tmax)
+        t_sat, thp_sat = self._sat_contact(t_circ)
+        sat_first = t_sat < t_circ
+        return (
+            np.where(sat_first, t_sat, t_circ),
+            np.where(sat_first, 2, 1),
+            np.where(sat_first, thp_sat, thp_circ),
+        )
+
+    def _sat_contact(self, below):
+        """``min over θ`` of the valid objective: the first time a coasting trajectory comes
+        within r of the evader line, and its heading (``inf`` where none does).
+
+        The thrust headings θ at which the relative line passes within r (``|chi| <= r``) form
+        intervals. They are found on a uniform grid: runs of samples inside, a sign change of
+        chi between two samples outside (a narrow interval round a zero of chi), and a local
+        minimum of ``|chi|`` between samples (refined: a narrow interval with no zero). The
+        objective is minimised by golden sections around each discrete local minimum on the
+        grid and across each narrow interval; the ends of the intervals are roots of
+        ``r - |chi|`` (Illinois). Only minima whose sample is below ``_LATE`` times the best
+        contact known (``below``: the unsaturated arc's, or a valid sample) are refined: the
+        others cannot come first.
+        """
+        q = len(self.dx)
+        if self.grid is None:
+            index = np.arange(q)
+            th, th_prev, th_next, sat = _thrust_grid(self.dx, self.dy, self.vx, self.vy)
+        else:
+            index, (th, th_prev, th_next, sat) = self.grid
+        th, th_prev, th_next = th[index], th_prev[index], th_next[index]
+        ox, oy, px, py, tcap = (z[index] for z in sat)
+        chi, s_lo, s_hi = _entry_exit(
+            ox, oy, px, py, self.e, self.r, self.uex[:, None], self.uey[:, None]
+        )
+        inside = np.abs(chi) <= self.r
+        late = s_hi >= tcap
+        g = np.where(inside, np.where(late, np.maximum(s_lo, tcap), 2.0 * tcap - s_hi), np.inf)
+        g_ok = np.where(inside & late, g, np.inf)
+        jb = np.argmin(g_ok, axis=1)
+        best_t = g_ok[np.arange(q), jb]
+        best_th = th[np.arange(q), jb]
+        cut = _LATE * np.minimum(best_t, below)
+        prev_in = np.roll(inside, 1, axis=1)
+        next_in = np.roll(inside, -1, axis=1)
+        brk_i, brk_lo, brk_hi = [], [], []
+        # Discrete local minima of the objective among the samples inside.
+        loc = inside & (g <= np.roll(g, 1, axis=1)) & (g <= np.roll(g, -1, axis=1))
+        loc &= g <= cut[:, None]
+        ia, ja = np.nonzero(loc)
+        if len(ia):
+            c = th[ia, ja]
+            lo = th_prev[ia, ja]
+            hi = th_next[ia, ja]
+            lo = np.where(prev_in[ia, ja], lo, self._end(ia, c, lo))
+            hi = np.where(next_in[ia, ja], hi, self._end(ia, c, hi))
+            brk_i.append(ia)
+            brk_lo.append(lo)
+            brk_hi.append(hi)
+        # Narrow intervals between two samples outside: round a zero of chi, or round a local
+        # minimum of |chi| that dips below r.
+        chi_n = np.roll(chi, -1, axis=1)
+        out2 = ~inside & ~next_in
+        ib, jc = np.nonzero(out2 & (chi * chi_n < 0.0))
+        mids = []
+        if len(ib):
+            a = th[ib, jc]
+            b = th_next[ib, jc]
+            z = _illinois(
+                lambda x, i: self.terms(i, x)[0], (ib,), a, b, chi[ib, jc], chi_n[ib, jc], 30, 1e-15
+            )
+            mids.append((ib, z, a, b))
+        ach = np.abs(chi)
+        dip = ~inside & (ach <= np.roll(ach, 1, axis=1)) & (ach <= np.roll(ach, -1, axis=1))
+        dip &= chi * np.roll(chi, 1, axis=1) > 0.0
+        dip &= chi * chi_n > 0.0
+        idp, jd = np.nonzero(dip)
+        if len(idp):
+            a, b = th_prev[idp, jd], th_next[idp, jd]
+            x, low = _refine_extremum(
+                lambda x: np.abs(self.terms(idp[:, None], x)[0]),
+                a,
+                b,
+                np.zeros(len(idp), bool),
+                n_first=5,
+                n_polish=6,
+                value=True,
+            )
+            hit = low <= self.r
+            if np.any(hit):
+                mids.append((idp[hit], x[hit], a[hit], b[hit]))
+        for i, z, a, b in mids:
+            f, _ = self.objective(i, z)
+            ok = (self.margin(i, z) >= 0.0) & (f <= cut[i])
+            i, z, a, b = i[ok], z[ok], a[ok], b[ok]
+            brk_i.append(i)
+            brk_lo.append(self._end(i, z, a))
+            brk_hi.append(self._end(i, z, b))
+        if brk_i:
+            i = np.concatenate(brk_i)
+            lo = np.concatenate(brk_lo)
+            hi = np.concatenate(brk_hi)
+            x, _ = _golden_min(lambda z: self.objective(i, z)[0], lo, hi)
+            f, ok = self.objective(i, x)
+            f = np.where(ok, f, np.inf)
+            better = np.full(q, np.inf)
+            np.minimum.at(better, i, f)
+            win = (f == better[i]) & (f < best_t[i])
+            best_t[i[win]] = f[win]
+            best_th[i[win]] = x[win]
+        return best_t, _wrap(best_th)
+
+    def _end(self, i, inner, outer):
+        """The end of the interval ``r - |chi| >= 0`` between ``inner`` (inside) and ``outer``."""
+        fa = self.margin(i, inner)
+        fb = self.margin(i, outer)
+        change = (fa >= 0.0) & (fb < 0.0)
+        x = np.where(fb >= 0.0, outer, inner)
+        k = np.nonzero(change)[0]
+        if len(k):
+            # Only a bracket for the minimisation (the objective falls steeply from the ends
+            # inwards, so its minimum is never there): a loose tolerance, kept on the inside.
+            root = _illinois(
+                lambda z, ik: self.margin(ik, z),
+                (i[k],),
+                inner[k],
+                outer[k],
+                fa[k],
+                fb[k],
+                16,
+                1e-9,
+            )
+            ok = self.margin(i[k], root) >= 0.0
+            x[k] = np.where(ok, root, inner[k] + (root - inner[k]) * (1.0 - 1e-6))
+        return x
+
+
+def _dilated_first_contact(d, v, e, r, rows, the):
+    """``(T, case, thp)`` of the evader lines ``(rows, the)`` of states ``(d, v)`` (scaled)."""
+    states, index = np.unique(rows, return_inverse=True)
+    grid = (index, _thrust_grid(d[states, 0], d[states, 1], v[states, 0], v[states, 1]))
+    lines = _Lines(d[rows, 0], d[rows, 1], v[rows, 0], v[rows, 1], e, r, the, grid)
+    return lines.first_contact()
+
+
+def _solve_dilated(d, v, e, r, seed_the):
+    """V with capture radius r > 0 (scaled): ``max over θE`` of the dilated first contact.
+
+    A uniform grid of ``_N_EVADER_GRID`` evader headings, then nested zooms (9 headings over
+    ``± h``, h divided by 4 each level; a parabola through the best three where they are concave)
+    around the best ``_N_ZOOM_SEEDS`` local maxima of the grid (those within ``_SEED_FLOOR`` of
+    the best sample) and around ``seed_the`` (the point-capture solution's heading). A zoom stops
+    on a smooth maximum (no neighbour far below) once a level gains less than 1e-10 of the value,
+    or after ``_ZOOM_LEVELS`` levels. From the third level on, a best sample with one neighbour
+    far below it (a jump of T: at a fold the supremum is the one-sided limit) is handed to a
+    search onto the jump from the high side: ``_BISECT_POINTS`` headings per step across the
+    bracket, keeping the leading run over which T rises (``_BISECT_STEPS`` steps, ~1e-11 rad).
+    """
+    n = len(d)
+    m = _N_EVADER_GRID
+    grid = -np.pi + (_TWO_PI / m) * (np.arange(m) + 0.5)
+    rows = np.repeat(np.arange(n), m)
+    t, case, thp = _dilated_first_contact(d, v, e, r, rows, np.tile(grid, n))
+    t = np.where(np.isfinite(t), t, -np.inf).reshape(n, m)
+    jbest = np.argmax(t, axis=1)
+    ar = np.arange(n)
+    best = t[ar, jbest]
+    best_the = grid[jbest]
+    flat = ar * m + jbest
+    best_thp, best_case = thp[flat], case[flat]
+    # Seeds: the largest local maxima of the grid, and the point-capture heading.
+    is_max = (t >= np.roll(t, 1, axis=1)) & (t >= np.roll(t, -1, axis=1)) & np.isfinite(t)
+    # Local maxima far below the best sample cannot hold the supremum within a grid step.
+    is_max &= t >= _SEED_FLOOR * best[:, None]
+    order = np.argsort(-np.where(is_max, t, -np.inf), axis=1)[:, :_N_ZOOM_SEEDS]
+    top = np.take_along_axis(is_max, order, axis=1)
+    sr, sk = np.nonzero(top)
+    s_rows = np.concatenate([sr, ar])
+    s_the = np.concatenate([grid[order[sr, sk]], seed_the])
+    s_val = np.concatenate([t[sr, order[sr, sk]], np.full(n, -np.inf)])
+    s_thp = np.zeros(len(s_rows))
+    s_case = np.ones(len(s_rows), dtype=np.int64)
+    h = np.full(len(s_rows), _TWO_PI / m)
+    offs = np.linspace(-1.0, 1.0, 9)
+    live = np.arange(len(s_rows))
+    bis = []
+    for level in range(_ZOOM_LEVELS):
+        if len(live) == 0:
+            break
+        xs = s_the[live, None] + h[live, None] * offs[None, :]
+        rr = np.repeat(s_rows[live], 9)
+        tz, cz, pz = _dilated_first_contact(d, v, e, r, rr, xs.reshape(-1))
+        tz = np.where(np.isfinite(tz), tz, -np.inf).reshape(-1, 9)
+        cz, pz = cz.reshape(-1, 9), pz.reshape(-1, 9)
+        j = np.argmax(tz, axis=1)
+        li = np.arange(len(live))
+        # A parabola through the best point and its neighbours, where they are concave.
+        jc = np.clip(j, 1, 7)
+        f0, f1, f2 = tz[li, jc - 1], tz[li, jc], tz[li, jc + 1]
+        den = f0 - 2.0 * f1 + f2
+        with np.errstate(all="ignore"):
+            vert = xs[li, jc] + 0.5 * (h[live] / 4.0) * (f0 - f2) / den
+        use = np.isfinite(vert) & (den < 0.0) & (np.abs(vert - xs[li, jc]) < h[live] / 4.0)
+        cand_t, cand_the = tz[li, j], xs[li, j]
+        cand_c, cand_p = cz[li, j], pz[li, j]
+        if np.any(use):
+            u = np.nonzero(use)[0]
+            tv, cv, pv = _dilated_first_contact(d, v, e, r, s_rows[live[u]], vert[u])
+            tv = np.where(np.isfinite(tv), tv, -np.inf)
+            win = tv > cand_t[u]
+            w = u[win]
+            cand_t[w], cand_the[w], cand_c[w], cand_p[w] = tv[win], vert[u][win], cv[win], pv[win]
+        gain = cand_t - s_val[live]
+        upd = cand_t > s_val[live]
+        lu = live[upd]
+        s_val[lu], s_the[lu], s_case[lu], s_thp[lu] = (
+            cand_t[upd],
+            cand_the[upd],
+            cand_c[upd],
+            cand_p[upd],
+        )
+        h[live] /= 4.0
+        # Converged on a smooth maximum: no gain, and the best sample's neighbours lie close
+        # below it (next to a jump one of them is far below, and the zoom goes on).
+        drop = tz[li, j] - np.minimum(tz[li, np.maximum(j - 1, 0)], tz[li, np.minimum(j + 1, 8)])
+        smooth = (j > 0) & (j < 8) & (drop <= 1e-3 * np.abs(tz[li, j]))
+        done = smooth & (gain <= 1e-10 * np.abs(s_val[live])) & (level >= 1)
+        if level >= 2:
+            # Next to a jump (one neighbour far below, the other not): the supremum is the
+            # limit at the jump from the high side, found by bisection.
+            big = 1e-3 * np.abs(tz[li, j])
+            low_m = (j > 0) & (tz[li, j] - tz[li, np.maximum(j - 1, 0)] > big)
+            low_p = (j < 8) & (tz[li, j] - tz[li, np.minimum(j + 1, 8)] > big)
+            jump = (low_m ^ low_p) & (s_the[live] == xs[li, j]) & ~done
+            if np.any(jump):
+                q = np.nonzero(jump)[0]
+                other = np.where(low_m[q], xs[li[q], np.maximum(j[q] - 1, 0)], 0.0)
+                other = np.where(low_p[q], xs[li[q], np.minimum(j[q] + 1, 8)], other)
+                bis.append((live[q], other))
+                done = done | jump
+        live = live[~done]
+    if bis:
+        sk = np.concatenate([b[0] for b in bis])
+        far = np.concatenate([b[1] for b in bis])
+        near = s_the[sk].copy()
+        frac = np.arange(1, _BISECT_POINTS + 1) / (_BISECT_POINTS + 1.0)
+        for _ in range(_BISECT_STEPS):
+            # Headings from the high side towards the jump: keep the leading run over which T
+            # keeps rising; the jump lies between its last point and the next.
+            pts = near[:, None] + (far - near)[:, None] * frac[None, :]
+            tm, cm, pm = _dilated_first_contact(
+                d, v, e, r, np.repeat(s_rows[sk], _BISECT_POINTS), pts.reshape(-1)
+            )
+            tm = np.where(np.isfinite(tm), tm, -np.inf).reshape(pts.shape)
+            cm, pm = cm.reshape(pts.shape), pm.reshape(pts.shape)
+            prev = np.concatenate([s_val[sk][:, None], tm[:, :-1]], axis=1)
+            run = np.cumprod(tm >= prev, axis=1).astype(bool)
+            c = run.sum(axis=1)
+            ar_b = np.arange(len(sk))
+            last = np.maximum(c - 1, 0)
+            new_far = np.where(
+                c < _BISECT_POINTS, pts[ar_b, np.minimum(c, _BISECT_POINTS - 1)], far
+            )
+            up = c > 0
+            u = sk[up]
+            s_val[u] = tm[ar_b, last][up]
+            s_the[u] = pts[ar_b, last][up]
+            s_case[u] = cm[ar_b, last][up]
+            s_thp[u] = pm[ar_b, last][up]
+            near = np.where(up, pts[ar_b, last], near)
+            far = new_far
+    win = s_val > best[s_rows]
+    np.maximum.at(best, s_rows, s_val)
+    hit = np.nonzero(win & (s_val == best[s_rows]))[0]
+    best_the[s_rows[hit]] = s_the[hit]
+    best_thp[s_rows[hit]] = s_thp[hit]
+    best_case[s_rows[hit]] = s_case[hit]
+    return best, best_the, _wrap(best_thp), best_case
+
+
+# --------------------------------------------------------------------------------------------
 # Public API
 # --------------------------------------------------------------------------------------------
 
@@ -1612,7 +2094,8 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
     Args:
         states: ``(6,)`` or ``(N, 6)`` states ``(xP, yP, vPx, vPy, xE, yE)``; a pursuer speed above
             the cap (by rounding) counts as on the cap.
-        params: the game's bounds.
+        params: the game's bounds; ``capture_radius > 0`` dilates the pursuer's region (see
+            the module docstring, "Capture radius": ~35 times slower than point capture).
 
     Returns:
         A ``NashSolution`` (scalars for a single state, arrays for a batch).
@@ -1625,8 +2108,8 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
     length = vm * vm / a
     tscale = vm / a
     e = params.evader_max_speed / vm
-    # Point capture (see the module docstring, "Capture radius"): the radius only decides the
-    # states that are captured already.
+    # The point-capture value comes first (three tiers); with a capture radius it seeds the
+    # search of the dilated value (see the module docstring, "Capture radius").
     r_now = params.capture_radius / length
     r = 0.0
     d = (batch[:, 0:2] - batch[:, 4:6]) / length
@@ -1637,6 +2120,10 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
     thp = np.zeros(n)
     case = np.ones(n, dtype=np.int64)
     dist = np.hypot(d[:, 0], d[:, 1])
+    tiny = (dist > 0.0) & (dist < _COINCIDENT)
+    if np.any(tiny):
+        d[tiny] *= (_COINCIDENT / dist[tiny])[:, None]
+        dist[tiny] = np.hypot(d[tiny, 0], d[tiny, 1])
     caught = dist <= r_now
     away = np.arctan2(-d[:, 1], -d[:, 0])
     the[caught] = away[caught]
@@ -1670,6 +2157,25 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
             if certifies:
                 todo.append(idx[~res[4]])
         live = np.concatenate(todo) if todo else np.zeros(0, dtype=np.int64)
+    if r_now > _MIN_RADIUS:
+        live = np.nonzero(~caught)[0]
+        blocks = [live[i : i + _CHUNK_DILATED] for i in range(0, len(live), _CHUNK_DILATED)]
+
+        def run_dilated(idx):
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                return _solve_dilated(d[idx], v[idx], e, r_now, the[idx])
+
+        if len(blocks) > 1 and _THREADS > 1:
+            with ThreadPoolExecutor(_THREADS) as pool:
+                results = list(pool.map(run_dilated, blocks))
+        else:
+            results = [run_dilated(idx) for idx in blocks]
+        for idx, res in zip(blocks, results, strict=True):
+            # A state where no evader line met the dilated region (a numerical miss; none is
+            # known) keeps its point-capture solution, an upper bound of V.
+            ok = np.isfinite(res[0])
+            idx = idx[ok]
+            value_[idx], the[idx], thp[idx], case[idx] = (z[ok] for z in res)
     t_out = value_ * tscale
     point = batch[:, 4:6] + params.evader_max_speed * t_out[:, None] * np.stack(
         [np.cos(the), np.sin(the)], axis=1
@@ -1691,9 +2197,10 @@ def intercept_time(
 ) -> float | FloatArray:
     """``T(θE)``: the pursuer's minimum intercept time against a straight-line evader.
 
-    The first time the evader running at full speed along ``headings`` lies in the pursuer's
-    bang-coast region (the quantity whose supremum over headings is V). Point capture; zero where
-    the agents are within the capture radius already.
+    The first time the evader running at full speed along ``headings`` is within
+    ``params.capture_radius`` of the pursuer's bang-coast region (the quantity whose supremum over
+    headings is V; in the region itself for point capture); zero where the agents are within the
+    capture radius already.
 
     Args:
         states: ``(6,)`` or ``(N, 6)`` states.
@@ -1710,9 +2217,14 @@ def intercept_time(
     length = vm * vm / a
     d = (batch[:, 0:2] - batch[:, 4:6]) / length
     v = batch[:, 2:4] / vm
+    e = params.evader_max_speed / vm
+    r = params.capture_radius / length
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        blk = _Block(d, v, params.evader_max_speed / vm, 0.0, tangency=False)
-        t, _, _ = blk.first_contact(np.arange(len(batch)), th)
+        if r > _MIN_RADIUS:
+            t, _, _ = _dilated_first_contact(d, v, e, r, np.arange(len(batch)), th)
+        else:
+            blk = _Block(d, v, e, 0.0, tangency=False)
+            t, _, _ = blk.first_contact(np.arange(len(batch)), th)
     t = t * (vm / a)
     t[np.hypot(*(batch[:, 0:2] - batch[:, 4:6]).T) <= params.capture_radius] = 0.0
     return float(t[0]) if single and np.ndim(headings) == 0 else t

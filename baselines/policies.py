@@ -17,15 +17,18 @@ name                        pursuer                          evader
 ``"pure_evasion"``          --                               :class:`PureEvasion`
 ==========================  ===============================  =====================================
 
-The paper's strategies (eqs. (ops1) and (opst2)) are computed by :func:`baselines.nash.solve`.
+The paper's strategies (eqs. (ops1) and (opst2)) are computed by :func:`baselines.nash.solve`,
+with point capture by default (the paper's game; ``radius_aware=True`` plans at the game's capture
+radius, about 10-40x slower: :func:`planning_params`).
 Planned once at :meth:`reset` and then followed (full thrust along the planned heading until the
 speed cap, then coast: "nash_open_loop", also named "nash_paper_open_loop"), they are how the
 paper's figures were made, and Nash vs Nash then ends at V(x0). Re-planned from the current state
 at every step ("nash_paper"), the paper's pursuer can settle behind the evader at matched
 velocity and never capture (``PAPER_NOTES.md`` item 2), so the "nash" *pursuer* is this project's
 :class:`NashPursuer`: the Nash plan at the first step, then the fastest interception of the
-evader's observed course, which captures every evader of the closed-loop suite
-(``docs/closed_loop.md``). The "nash" evader is the paper's, re-planned every step.
+evader's observed course, which captures every evader of the closed-loop suite from Scenario I's
+and II's initial states at radius 0.01 (not every one under Scenario I's bounds from random
+states: ``docs/closed_loop.md``). The "nash" evader is the paper's, re-planned every step.
 """
 
 from __future__ import annotations
@@ -47,6 +50,9 @@ __all__ = [
     "PaperNashPursuer",
     "PureEvasion",
     "PurePursuit",
+    "approach_speed_limit",
+    "first_reach",
+    "planning_params",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -69,14 +75,34 @@ def _out(actions: FloatArray, single: bool) -> FloatArray:
     return actions[0] if single else actions
 
 
+def planning_params(params: GameParams, radius_aware: bool) -> GameParams:
+    """The bounds the Nash policies plan with: point capture (the paper's strategies, and the
+    fast solver) unless ``radius_aware``; the game's capture radius still decides capture.
+
+    :func:`baselines.nash.solve` honours ``capture_radius > 0`` (the pursuer's reachable region
+    dilated by it), but that path is a search about 10-40x slower than point capture
+    (``docs/solver.md``), too slow for an opponent re-planned every step; at the env default
+    radius 0.1 the two values differ by about ``r / (v̄P - v̄E)`` (median ``V(r)/V(0)`` 0.988).
+    """
+    return params if radius_aware else params.replace(capture_radius=0.0)
+
+
 class _Stateless:
-    """Base for policies that keep no plan: ``reset`` does nothing."""
+    """Base for policies that keep no plan: ``reset`` does nothing.
+
+    ``radius_aware`` (Nash policies only): plan with ``solve`` at the game's capture radius
+    instead of point capture (:func:`planning_params`).
+    """
 
     role: str
 
-    def __init__(self, params: GameParams, dt: float | None = None) -> None:
+    def __init__(
+        self, params: GameParams, dt: float | None = None, radius_aware: bool = False
+    ) -> None:
         self.params = params
         self.dt = dt
+        self.radius_aware = bool(radius_aware)
+        self.plan_params = planning_params(params, self.radius_aware)
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
         """No plan to make."""
@@ -121,7 +147,7 @@ class PaperNashPursuer(_Stateless):
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
-        sol = solve(batch, self.params)
+        sol = solve(batch, self.plan_params)
         heading = np.atleast_1d(sol.pursuer_heading)
         thrust = _heading_vector(heading)
         case2 = np.atleast_1d(sol.case) == 2
@@ -139,7 +165,7 @@ class NashEvader(_Stateless):
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
-        sol = solve(batch, self.params)
+        sol = solve(batch, self.plan_params)
         return _out(_heading_vector(np.atleast_1d(sol.evader_heading)), single)
 
 
@@ -153,14 +179,18 @@ class _OpenLoop:
 
     role: str
 
-    def __init__(self, params: GameParams, dt: float | None = None) -> None:
+    def __init__(
+        self, params: GameParams, dt: float | None = None, radius_aware: bool = False
+    ) -> None:
         self.params = params
         self.dt = dt
+        self.radius_aware = bool(radius_aware)
+        self.plan_params = planning_params(params, self.radius_aware)
         self._heading: FloatArray | None = None
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
         batch, _ = as_state_batch(states)
-        sol = solve(batch, self.params)
+        sol = solve(batch, self.plan_params)
         heading = np.atleast_1d(
             sol.pursuer_heading if self.role == "pursuer" else sol.evader_heading
         )
@@ -306,9 +336,33 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
     return np.where(caught, 0.0, hi), heading
 
 
+def approach_speed_limit(
+    distance: FloatArray, params: GameParams, gain: float, braking: float = 0.5
+) -> FloatArray:
+    """The end-game governor's cap on the closing speed (m/s) at ``distance`` (m).
+
+    A side-step of the evader at time-to-go ``τ`` opens a lateral miss ``v̄E τ`` that full thrust
+    closes by ``āP τ²/2``: it is matched only when ``τ >= 2 v̄E/āP``. Closing at ``c <= gain ρ``
+    keeps the time-to-go ``ρ / c`` at least ``1 / gain``; the brief's ``āP / (2 v̄E)`` is the
+    gain that makes it ``2 v̄E/āP``. That line is flown with a braking demand of
+    ``gain c``, so above ``c_k = āP / (2 gain)`` (half the thrust, the other half kept for the
+    lateral corrections) the cap is the braking curve ``c² = c_k² + āP (ρ - ρ_k)``,
+    ``ρ_k = c_k / gain``, that reaches the line with that braking.
+    """
+    half = braking * params.pursuer_max_accel
+    c_k = half / gain
+    rho_k = c_k / gain
+    return np.where(
+        distance <= rho_k,
+        gain * distance,
+        np.sqrt(c_k * c_k + 2.0 * half * np.maximum(distance - rho_k, 0.0)),
+    )
+
+
 class NashPursuer:
     """This project's re-planning pursuer ("nash"): the Nash plan at the start, then at every
-    step the fastest interception of the line the evader is on.
+    step the fastest interception of the line the evader is on (optionally with an
+    approach-speed governor once the evader has turned; off by default, see below).
 
     At the first step of an episode (no evader motion seen yet) it thrusts along the paper's
     ``theta_P*`` (:func:`baselines.nash.solve`), the best plan against an evader that may commit
@@ -323,16 +377,33 @@ class NashPursuer:
     straight line it captures at the line's intercept time (``<= V(x0)``), and an evader that
     turns only restarts the interception from the new state.
 
+    **End-game governor** (``governor_gain`` finite; off by default because it did not capture
+    more: measured in ``docs/closed_loop.md``). An evader that has once left its first observed
+    course (the step's
+    displacement differs from the first one by more than ``turn_tolerance * v̄E * dt``) may
+    side-step again at the last moment: a pursuer that arrives at several m/s cannot follow a
+    side-step ``v̄E τ`` made at time-to-go ``τ < 2 v̄E/āP`` (``āP τ²/2 < v̄E τ``) and passes by,
+    then restarts a chase that costs about ``2 c/āP`` (``docs/closed_loop.md``). From the first
+    such turn on (per row, until reset) the closing speed ``c`` toward the evader, relative to its
+    last observed velocity ``w``, is capped by :func:`approach_speed_limit`; where the intercept
+    would exceed the cap the pursuer instead steers its velocity to ``w + cap · (line of sight)``
+    (null the line-of-sight rate, close at the cap), with the thrust that reaches it in one step
+    projected onto the unit disk. An evader that has never turned (straight lines, the committed
+    Nash line) never meets the governor, so against it the intercept is untouched. Measured
+    against the re-planned Nash evader at radius 0.01 under Scenario I's bounds it does not
+    restore capture (the evader rushes the pursuer, which lifts the closing speed above any cap
+    faster than full braking can follow, and side-steps at the end), and it cost time elsewhere.
+
     Why the intercept and not a hedge: hedging against every line of a cone about the observed
     course (the paper's max-min restricted to the cone) was tried and fails like the paper's
     (no capture of a straight-line evader, cone 30°, Scenario I), because the worst line of the
     cone is never the one the evader is on; ``docs/closed_loop.md`` has the measurements. The
-    price of committing is exploitability by late turns: an evader that runs one way and turns
-    when the pursuer is committed gains up to ~2.7 V(x0) in Scenario I (``baselines.exploit``).
+    price of committing is exploitability by late turns (``baselines.exploit``).
 
-    The policy keeps per-row memory (the last evader position and the velocity estimate);
-    ``reset(states, mask)`` forgets the rows of ``mask``. It needs ``dt`` (the envs and the
-    rollouts pass it); without ``dt`` it is the paper's pursuer re-planned every step.
+    The policy keeps per-row memory (the last evader position, the velocity estimates, whether
+    the evader has turned); ``reset(states, mask)`` forgets the rows of ``mask``. It needs ``dt``
+    (the envs and the rollouts pass it); without ``dt`` it is the paper's pursuer re-planned
+    every step.
 
     Args:
         params: the game's bounds.
@@ -340,53 +411,128 @@ class NashPursuer:
         smoothing: time constant of the velocity estimate (seconds); 0 uses the last step's
             displacement. 0.2 s measured best of {0, 0.05, 0.2, 0.5} against the closed-loop
             suite (random and re-planned Nash evaders).
+        governor_gain: the governor's ``c / ρ`` (1/s) near the evader (the side-step bound is
+            ``āP / (2 v̄E)``); ``inf`` (the default) switches the governor off.
+        turn_tolerance: the change of the evader's velocity, as a fraction of ``v̄E``, that
+            counts as a turn.
+        braking: the share of the thrust the governor's braking curve assumes (the rest is
+            left for lateral corrections).
+        radius_aware: plan the first step with ``solve`` at the game's capture radius instead
+            of point capture (:func:`planning_params`).
     """
 
     role = "pursuer"
 
-    def __init__(self, params: GameParams, dt: float | None = None, smoothing: float = 0.2) -> None:
+    def __init__(
+        self,
+        params: GameParams,
+        dt: float | None = None,
+        smoothing: float = 0.2,
+        governor_gain: float = math.inf,
+        turn_tolerance: float = 0.01,
+        braking: float = 0.5,
+        radius_aware: bool = False,
+    ) -> None:
         if not (math.isfinite(smoothing) and smoothing >= 0.0):
             raise ValueError(f"smoothing must be a finite number of seconds >= 0, got {smoothing}")
+        if not (governor_gain > 0.0):  # also rejects nan
+            raise ValueError(
+                f"governor_gain must be > 0 (1/s; inf: no governor), got {governor_gain}"
+            )
+        if not (math.isfinite(turn_tolerance) and turn_tolerance > 0.0):
+            raise ValueError(f"turn_tolerance must be a finite number > 0, got {turn_tolerance}")
         self.params = params
         self.dt = dt
+        self.radius_aware = bool(radius_aware)
+        self.plan_params = planning_params(params, self.radius_aware)
         self.smoothing = float(smoothing)
+        self.governor_gain = float(governor_gain)
+        self.turn_tolerance = float(turn_tolerance)
+        if not (0.0 < braking <= 1.0):
+            raise ValueError(f"braking must be a share of the thrust in (0, 1], got {braking}")
+        self.braking = float(braking)
         self._last: FloatArray | None = None
         self._course: FloatArray | None = None
+        self._latest: FloatArray | None = None
+        self._first: FloatArray | None = None
+        self._turned: npt.NDArray[np.bool_] | None = None
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
         batch, _ = as_state_batch(states)
-        if mask is None or self._last is None or len(self._last) != len(batch):
-            self._last = np.full((len(batch), 2), np.nan)
-            self._course = np.full((len(batch), 2), np.nan)
+        n = len(batch)
+        if mask is None or self._last is None or len(self._last) != n:
+            self._last = np.full((n, 2), np.nan)
+            self._course = np.full((n, 2), np.nan)
+            self._latest = np.full((n, 2), np.nan)
+            self._first = np.full((n, 2), np.nan)
+            self._turned = np.zeros(n, dtype=bool)
         else:
             rows = np.asarray(mask, dtype=bool).reshape(-1)
-            self._last[rows] = np.nan
-            self._course[rows] = np.nan
+            for memory in (self._last, self._course, self._latest, self._first):
+                memory[rows] = np.nan
+            self._turned[rows] = False
+
+    def _capped(self, w: FloatArray) -> FloatArray:
+        speed = np.hypot(w[:, 0], w[:, 1])
+        return (
+            w * np.minimum(1.0, self.params.evader_max_speed / np.maximum(speed, 1e-300))[:, None]
+        )
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
         if self._last is None or len(self._last) != len(batch):
             self.reset(batch)
-        assert self._last is not None and self._course is not None
+        assert self._last is not None and self._course is not None and self._turned is not None
+        assert self._latest is not None and self._first is not None
+        p = self.params
         if self.dt is not None:
             observed = (batch[:, 4:6] - self._last) / self.dt
             fresh = np.isfinite(observed[:, 0])
             first = fresh & ~np.isfinite(self._course[:, 0])
             gain = self.dt / (self.smoothing + self.dt)
             self._course[first] = observed[first]
+            self._first[first] = observed[first]
             upd = fresh & ~first
             self._course[upd] += gain * (observed[upd] - self._course[upd])
+            self._latest[fresh] = observed[fresh]
+            change = np.hypot(*(observed - self._first).T)
+            self._turned |= fresh & (change > self.turn_tolerance * p.evader_max_speed)
         known = np.isfinite(self._course[:, 0])
         heading = np.zeros(len(batch))
         if np.any(~known):
-            heading[~known] = np.atleast_1d(solve(batch[~known], self.params).pursuer_heading)
+            heading[~known] = np.atleast_1d(solve(batch[~known], self.plan_params).pursuer_heading)
         if np.any(known):
-            w = self._course[known]
-            speed = np.hypot(w[:, 0], w[:, 1])
-            scale = np.minimum(1.0, self.params.evader_max_speed / np.maximum(speed, 1e-300))
-            _, heading[known] = first_reach(batch[known], w * scale[:, None], self.params)
+            _, heading[known] = first_reach(batch[known], self._capped(self._course[known]), p)
         self._last = batch[:, 4:6].copy()
-        return _out(_bang_coast_thrust(batch[:, 2:4], heading, self.params, self.dt), single)
+        thrust = _bang_coast_thrust(batch[:, 2:4], heading, p, self.dt)
+        governed = np.flatnonzero(self._turned & known)
+        if len(governed) and math.isfinite(self.governor_gain):
+            thrust[governed] = self._govern(batch[governed], thrust[governed], governed)
+        return _out(thrust, single)
+
+    def _govern(self, x: FloatArray, thrust: FloatArray, rows: npt.NDArray[np.intp]) -> FloatArray:
+        """Where the closing speed exceeds :func:`approach_speed_limit`, the thrust that steers
+        the velocity to ``w + cap · (line of sight)`` (``w``: the last observed evader velocity)."""
+        assert self._latest is not None and self.dt is not None
+        p = self.params
+        w = self._capped(self._latest[rows])
+        los = x[:, 4:6] - x[:, 0:2]
+        distance = np.hypot(los[:, 0], los[:, 1])
+        los = los / np.maximum(distance, 1e-300)[:, None]
+        velocity = x[:, 2:4]
+        closing = np.einsum("ij,ij->i", velocity - w, los)
+        cap = approach_speed_limit(distance, p, self.governor_gain, self.braking)
+        over = closing > cap
+        wanted = w + cap[:, None] * los
+        speed = np.hypot(wanted[:, 0], wanted[:, 1])
+        wanted *= np.minimum(1.0, p.pursuer_max_speed / np.maximum(speed, 1e-300))[:, None]
+        steer = (wanted - velocity) / (p.pursuer_max_accel * self.dt)
+        norm = np.hypot(steer[:, 0], steer[:, 1])
+        steer /= np.maximum(1.0, norm)[:, None]
+        return np.where(over[:, None], steer, thrust)
 
     def __repr__(self) -> str:
-        return f"NashPursuer({self.params}, dt={self.dt}, smoothing={self.smoothing})"
+        return (
+            f"NashPursuer({self.params}, dt={self.dt}, smoothing={self.smoothing}, "
+            f"governor_gain={self.governor_gain:g}, turn_tolerance={self.turn_tolerance:g})"
+        )

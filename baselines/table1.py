@@ -77,7 +77,8 @@ def table_rows(
     for name in scenarios:
         scenario = SCENARIOS[name]
         params = _params(scenario, capture_radius)
-        # The solver computes point capture (it ignores capture_radius > 0): V(x0) as in the paper.
+        # V(x0) at point capture, as in the paper (the scenario's own parameters have r = 0);
+        # the policies, built on `params`, plan with the radius-aware value.
         value = float(solve(scenario.initial_state, scenario.params).capture_time)
         for key, pursuer, evader in PAIRINGS:
             for mode in NASH_MODES:

@@ -6,6 +6,8 @@ Usage::
     python benchmarks/bench_solver.py --sizes 1 5000 --repeats 7 --params II
     git show HEAD:baselines/nash.py > /tmp/nash_head.py
     python benchmarks/bench_solver.py --compare /tmp/nash_head.py   # old and new, interleaved
+    python benchmarks/bench_solver.py --radius 0 0.1 --sizes 1 1000 --replan 0  # capture radius
+    python benchmarks/bench_solver.py --radius-effect 1000   # V(r)/V(0) at the env defaults
 
 For each size the script times ``solve`` on a fixed batch (``--repeats`` runs, after one warm-up)
 and prints the median with the min and max, the throughput in states/s and the time per state.
@@ -19,6 +21,14 @@ Re-planning (``--replan N``): the states a policy that re-plans every step sees,
 advanced by one env step (``--dt``, default 0.01 s) under its own Nash controls (full thrust along
 θP*, with the speed cap; the evader along θE*), solved again. ``solve`` has no warm start (see
 docs/solver.md), so this is a cold solve of the advanced batch.
+
+``--radius R [R ...]`` runs everything once per capture radius (default: the parameter set's own,
+0). With ``r > 0`` ``solve`` dilates the pursuer's region (~35 times slower; docs/solver.md).
+
+``--radius-effect N`` prints instead how much the capture radius changes V: ``V(r)/V(0)`` and
+``V(0) - V(r)`` on N initial states of the environment's default distribution
+(``pe_env.core.sample_initial_states`` with ``GameParams()``, r = 0.1 unless ``--radius``), and on
+N closer ones (distance 0.2 to 1).
 
 ``--compare PATH`` loads a second copy of the solver module from PATH and times it on the same
 inputs, alternating the two run by run, so both see the same machine load; it also prints the
@@ -116,11 +126,22 @@ def main() -> None:
     ap.add_argument("--params", choices=sorted(PARAMS), default="mixed")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--compare", metavar="PATH", help="a second nash.py to time alongside")
+    ap.add_argument("--radius", type=float, nargs="+", help="capture radii (default: the set's)")
+    ap.add_argument("--radius-effect", type=int, default=0, metavar="N", help="V(r)/V(0) only")
     args = ap.parse_args()
-    params = PARAMS[args.params]
+    if args.radius_effect:
+        for radius in args.radius or [GameParams().capture_radius]:
+            radius_effect(args.radius_effect, GameParams(capture_radius=radius), args.seed)
+        return
     impls = [("solve", nash)]
     if args.compare:
         impls.append(("compare", _load(args.compare)))
+    base = PARAMS[args.params]
+    for radius in args.radius or [base.capture_radius]:
+        _run(args, impls, base.replace(capture_radius=radius))
+
+
+def _run(args, impls, params: GameParams) -> None:
     print(f"params: {params}")
     for size in args.sizes:
         if size == 1:
@@ -142,6 +163,25 @@ def main() -> None:
     if args.replan:
         states = replan_states(args.replan, params, args.seed, args.dt)
         _batch("re-plan", states, impls, params, args.repeats)
+
+
+def radius_effect(n: int, params: GameParams, seed: int) -> None:
+    """Print V(r)/V(0) and V(0) - V(r) over ``n`` env-default initial states (and closer ones)."""
+    from pe_env import core
+
+    closing = params.pursuer_max_speed - params.evader_max_speed
+    print(f"params: {params}; r / (v̄P - v̄E) = {params.capture_radius / closing:.4f} s")
+    for distance in (core.DEFAULT_INITIAL_DISTANCE, (0.2, 1.0)):
+        x = core.sample_initial_states(np.random.default_rng(seed), params, n, distance)
+        v_r = nash.solve(x, params).capture_time
+        v_0 = nash.solve(x, params.replace(capture_radius=0.0)).capture_time
+        q, dv = v_r / v_0, v_0 - v_r
+        print(
+            f"initial distance {distance[0]:g}-{distance[1]:g}, {n} states: V(r)/V(0) median "
+            f"{np.median(q):.4f} (5% {np.percentile(q, 5):.4f}, min {q.min():.4f}, max "
+            f"{q.max():.4f}; {np.sum(q < 0.9)} below 0.9); V(0) - V(r) median "
+            f"{np.median(dv):.4f} s (min {dv.min():.4f}, max {dv.max():.4f})"
+        )
 
 
 def _batch(label, states, impls, params, repeats) -> None:

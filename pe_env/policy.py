@@ -286,3 +286,4 @@ register_opponent(
 register_opponent("pure_pursuit", "baselines.policies:PurePursuit", None)
 register_opponent("pure_evasion", None, "baselines.policies:PureEvasion")
 register_opponent("guidance", "baselines.guidance:InterceptGuidance", None)
+register_opponent("hji", "baselines.hji:HJIPursuer", "baselines.hji:HJIEvader")

@@ -5,9 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from baselines.closed_loop import SUITE, study_states, suite_capture_times
+from baselines.closed_loop import (
+    LEARNED,
+    LEARNED_EVADER,
+    SUITE,
+    study_states,
+    suite_capture_times,
+)
 from baselines.exploit import RANDOM_PARAMS, random_states
 from baselines.nash import solve
+from baselines.policies import PaperNashPursuer
 from pe_env import SCENARIOS
 from pe_env.rollout import batch_rollout, rollout
 
@@ -86,12 +93,14 @@ def _suite_states():
 
 @pytest.mark.parametrize(("label", "params", "states"), list(_suite_states()), ids=["I", "II"])
 def test_nash_pursuer_captures_every_evader_of_the_suite(label, params, states):
-    """Straight lines at 16 headings, pure evasion, Nash open loop and re-planned, Nash with late
-    turns, random: the shipped "nash" pursuer captures each of them within max_time (the random
-    set is in docs/closed_loop.md: 3 states, all captured; left out here for time)."""
+    """Straight lines at 16 headings, pure evasion, Nash open loop and re-planned (point
+    capture), Nash with late turns, random and the shipped PPO evader: the "nash" pursuer
+    captures each of them within max_time (the random sets are in docs/closed_loop.md, left out
+    here for time; so is the radius-aware re-planned Nash evader, which it does not capture)."""
     params = params.replace(capture_radius=0.01)
-    times = suite_capture_times("nash", states, params, dt=DT, max_time=30.0)
-    assert set(times) == set(SUITE)
+    kinds = (*SUITE, LEARNED) if LEARNED_EVADER.is_file() else SUITE
+    times = suite_capture_times("nash", states, params, dt=DT, max_time=30.0, kinds=kinds)
+    assert set(times) == set(kinds)
     value = solve(states, params.replace(capture_radius=0.0)).capture_time
     for kind, t in times.items():
         assert np.all(np.isfinite(t)), f"{label}: no capture of {kind}: {t}"
@@ -105,7 +114,10 @@ def test_paper_pursuer_re_planned_trails_pure_evasion_without_capture():
     behind, no capture; the "nash" pursuer captures the same evader near V(x0)."""
     sc = SCENARIOS["II"]
     params = sc.params.replace(capture_radius=0.01)
-    paper = batch_rollout(params, "nash_paper", "pure_evasion", sc.initial_state, DT, 9.0)
+    # The paper's strategy is point capture (solve with radius 0; the radius-aware solve plays
+    # the same trap ~10x slower per step).
+    pursuer = PaperNashPursuer(params.replace(capture_radius=0.0), DT)
+    paper = batch_rollout(params, pursuer, "pure_evasion", sc.initial_state, DT, 9.0)
     assert not paper.captured[0]
     end = paper.final_state[0]
     trail = 2 * params.evader_max_speed**2 / params.pursuer_max_accel

@@ -443,14 +443,17 @@ def test_no_nan_or_exception_in_a_wide_box(data, radius):
         [0.0, 0.0, 0.0, 0.0, 1e-9, 0.0],  # nearly coincide
     ],
 )
-def test_degenerate_states(state):
+@pytest.mark.parametrize("radius", [0.0, 0.05])
+def test_degenerate_states(state, radius):
     x = np.array(state)
-    sol = solve(x, P_II)
+    params = P_II.replace(capture_radius=radius)
+    sol = solve(x, params)
     assert math.isfinite(sol.capture_time) and sol.capture_time >= 0.0
     assert sol.case in (1, 2)
-    if np.hypot(x[0] - x[4], x[1] - x[5]) == 0.0:
+    assert np.all(np.isfinite(sol.capture_point))
+    if np.hypot(x[0] - x[4], x[1] - x[5]) <= radius:
         assert sol.capture_time == 0.0
-    ref = brute_force_value(x, P_II)[0].value
+    ref = brute_force_value(x, params)[0].value
     assert sol.capture_time == pytest.approx(ref, rel=REL_TOL, abs=1e-9)
 
 
@@ -459,6 +462,179 @@ def test_within_the_capture_radius_the_value_is_zero():
     sol = solve(np.array([0.0, 0.0, 1.0, 0.5, 0.15, -0.1]), params)
     assert sol.capture_time == 0.0
     np.testing.assert_allclose(sol.capture_point, [0.15, -0.1])
+
+
+# ------------------------------------------------------------------------------------------
+# Capture radius r > 0: the pursuer's region dilated by r
+# ------------------------------------------------------------------------------------------
+
+# (family, states, seed, params, radius): 113 states drawn (those already within the radius
+# are dropped), radii 0.01 to 1, five parameter sets, both cases and the hard families.
+DILATED_SETS = [
+    ("broad", 8, 41, P_II, 0.1),
+    ("broad", 7, 42, P_I, 1.0),
+    ("broad", 7, 43, P_FAST, 0.5),
+    ("close", 8, 44, P_II, 0.01),
+    ("close", 7, 45, P_FAST, 0.1),
+    ("close", 7, 55, P_I, 0.5),
+    ("cap", 7, 46, P_II, 0.5),
+    ("cap", 7, 47, P_WIDE, 1.0),
+    ("behind", 7, 48, P_FAST, 0.1),
+    ("behind", 7, 49, P_II, 0.5),
+    ("end", 8, 50, P_II, 0.1),
+    ("end", 7, 51, P_SLOW, 0.01),
+    ("end", 7, 56, P_FAST, 0.01),
+    ("far", 5, 52, P_I, 0.5),
+    ("nearcap", 7, 53, P_II, 0.1),
+    ("nearcap", 7, 54, P_FAST, 1.0),
+]
+
+
+def _dilated_states(job):
+    kind, n, seed, params, radius = job
+    params = params.replace(capture_radius=radius)
+    x = make_states(kind, n, seed, params)
+    return x[np.hypot(x[:, 0] - x[:, 4], x[:, 1] - x[:, 5]) > radius], params
+
+
+def _dilated_job(job):
+    states, params = _dilated_states(job)
+    return states, params, np.array([r.value for r in brute_force_value(states, params)])
+
+
+@pytest.fixture(scope="module")
+def dilated_reference():
+    """Brute-force values (with the radius) of every dilated set (two processes)."""
+    with ProcessPoolExecutor(2) as pool:
+        return list(pool.map(_dilated_job, DILATED_SETS))
+
+
+def test_dilated_value_matches_brute_force(dilated_reference):
+    total, cases, worst = 0, [], []
+    for (states, params, expected), job in zip(dilated_reference, DILATED_SETS, strict=True):
+        sol = solve(states, params)
+        rel = np.abs(sol.capture_time - expected) / expected
+        assert np.all(np.isfinite(sol.capture_time)) and np.all(np.isfinite(sol.capture_point))
+        worst.append((rel.max(), job[:3], job[4]))
+        total += len(states)
+        cases.append(sol.case)
+    cases = np.concatenate(cases)
+    assert total >= 100
+    assert np.sum(cases == 1) >= 10 and np.sum(cases == 2) >= 10
+    assert max(w[0] for w in worst) <= REL_TOL, max(worst)
+
+
+def test_dilated_headings_end_at_the_radius(dilated_reference):
+    """Full thrust along θP* then coast ends, at V, exactly r from the evader's capture point
+    (the nearest point of the region), and the evader reaches it along θE*."""
+    for states, params, _ in dilated_reference:
+        sol = solve(states, params)
+        t = sol.capture_time
+        pursuer = bang_coast_position(
+            states, params.pursuer_max_accel, params.pursuer_max_speed, sol.pursuer_heading, t
+        )
+        evader = states[:, 4:6] + params.evader_max_speed * t[:, None] * np.stack(
+            [np.cos(sol.evader_heading), np.sin(sol.evader_heading)], axis=1
+        )
+        scale = params.pursuer_max_speed**2 / params.pursuer_max_accel
+        np.testing.assert_allclose(evader, sol.capture_point, atol=1e-9 * scale)
+        gap = np.hypot(*(pursuer - sol.capture_point).T)
+        np.testing.assert_allclose(gap, params.capture_radius, atol=1e-6 * scale)
+        tcap = time_to_max_speed(states[:, 2:4], sol.pursuer_heading, params)
+        tol = 1e-9 * params.pursuer_max_speed / params.pursuer_max_accel
+        assert np.all((sol.case == 1) <= (t <= tcap + tol))
+        assert np.all((sol.case == 2) <= (t >= tcap - tol))
+
+
+def test_dilated_value_of_a_disk_region_is_closed_form():
+    """Pursuer at rest, cap out of reach: the region is the disk of radius āP t²/2, so the
+    evader runs straight away and V solves āP V²/2 + r = D + v̄E V."""
+    params = GameParams(1.5, 50.0, 0.7, 0.3)
+    a, ve, r = params.pursuer_max_accel, params.evader_max_speed, params.capture_radius
+    for dist, bearing in ((2.0, 0.4), (5.0, -2.0), (0.35, 3.0)):
+        x = np.array(
+            [1.0, -1.0, 0.0, 0.0, 1.0 + dist * np.cos(bearing), -1.0 + dist * np.sin(bearing)]
+        )
+        expected = (ve + math.sqrt(ve * ve + 2.0 * a * (dist - r))) / a
+        sol = solve(x, params)
+        assert sol.capture_time == pytest.approx(expected, rel=1e-10)
+        assert sol.case == 1
+        assert abs(nash._wrap(sol.evader_heading - bearing)) < 1e-5
+        assert abs(nash._wrap(sol.pursuer_heading - bearing)) < 1e-5
+        assert brute_force_value(x, params)[0].value == pytest.approx(expected, rel=1e-6)
+
+
+def test_zero_radius_limit_is_point_capture():
+    """The dilated search at a vanishing radius agrees with the point-capture tiers (two
+    independent computations of the same number)."""
+    for kind, _n, seed, params in REFERENCE_SETS[:10]:
+        x = make_states(kind, 6, seed + 300, params)
+        scale = params.pursuer_max_speed**2 / params.pursuer_max_accel
+        v0 = solve(x, params).capture_time
+        tiny = solve(x, params.replace(capture_radius=1e-10 * scale)).capture_time
+        assert np.all(tiny <= v0 * (1.0 + 1e-9))
+        np.testing.assert_allclose(tiny, v0, rtol=1e-6)
+
+
+def test_value_decreases_with_the_radius():
+    params = P_FAST
+    scale = params.pursuer_max_speed**2 / params.pursuer_max_accel
+    x = np.concatenate([make_states(k, 8, 60 + i, params) for i, k in enumerate(("broad", "end"))])
+    x = x[np.hypot(x[:, 0] - x[:, 4], x[:, 1] - x[:, 5]) > 0.2 * scale]
+    values = [
+        solve(x, params.replace(capture_radius=f * scale)).capture_time
+        for f in (0.0, 0.01, 0.05, 0.2)
+    ]
+    for lo, hi in zip(values[1:], values[:-1], strict=True):
+        assert np.all(lo < hi)
+
+
+def test_dilated_intercept_time_is_the_brute_force_first_hit():
+    from tests.bruteforce import _Oracle, _upper_time, first_hit_times
+
+    for kind, seed, params, radius in (
+        ("broad", 70, P_II, 0.1),
+        ("close", 71, P_FAST, 0.5),
+        ("cap", 72, P_II, 0.5),
+        ("nearcap", 73, P_I, 1.0),
+    ):
+        params = params.replace(capture_radius=radius)
+        x = make_states(kind, 8, seed, params)
+        x = x[np.hypot(x[:, 0] - x[:, 4], x[:, 1] - x[:, 5]) > radius]
+        th = np.random.default_rng(seed).uniform(-np.pi, np.pi, len(x))
+        oracle = _Oracle(x, params, 256)
+        ref = first_hit_times(
+            oracle, np.arange(len(x)), th, np.array([_upper_time(s, params) for s in x])
+        )
+        np.testing.assert_allclose(intercept_time(x, th, params), ref, rtol=1e-7)
+
+
+def test_brute_force_radius_is_the_definition():
+    """The reference's first hit with a radius (polygon distance, branch and bound) against the
+    definition evaluated naively: the first time on a fine grid at which some bang-coast
+    trajectory is within r of the evader."""
+    from tests.bruteforce import _Oracle, _upper_time, first_hit_times
+
+    params = P_II.replace(capture_radius=0.4)
+    x = np.array(
+        [
+            [0.0, 0.0, 1.2, -0.9, 2.5, 1.0],
+            [0.3, 0.0, -1.9, 0.2, 1.8, -0.6],
+            [0.0, 0.0, 0.4, 1.1, -4.0, 3.0],
+        ]
+    )
+    th = np.array([0.3, 2.0, -1.2])
+    oracle = _Oracle(x, params, 256)
+    ref = first_hit_times(oracle, np.arange(3), th, np.array([_upper_time(s, params) for s in x]))
+    thrust = np.linspace(-np.pi, np.pi, 2881)[:, None]
+    for k in range(3):
+        times = np.linspace(0.0, 1.2 * ref[k], 6001)
+        pos = bang_coast_position(x[k], 1.0, 2.0, thrust, times[None, :])
+        ev = x[k, 4:6] + 0.5 * times[:, None] * np.array([np.cos(th[k]), np.sin(th[k])])
+        near = np.hypot(*(pos - ev[None]).transpose(2, 0, 1)).min(axis=0) <= 0.4
+        first = times[np.argmax(near)]
+        assert near.any() and abs(first - ref[k]) <= 2.0 * (times[1] - times[0]) + 1e-3 * ref[k]
+        assert ref[k] > 0.0
 
 
 # ------------------------------------------------------------------------------------------
@@ -516,3 +692,15 @@ def test_hamiltonian_min_max_condition():
     sc = SCENARIOS["II"]
     _, gp, _ = hamiltonian_gap(sc.initial_state, sc.params)
     assert gp[0] > 1e-3
+
+
+def test_denormal_distance_is_solved_as_the_limit():
+    # Found by the wide-box hypothesis test: an evader 5e-324 away (a denormal; its square
+    # underflows) gave V = -inf. For d > 0 the value tends to V(0+), which is not 0 when the
+    # evader flees a pursuer at rest: a t^2 / 2 = e t, so V(0+) = 2 e / a.
+    params = GameParams(1.0, 1.0, 0.25, 0.0)
+    for d in (5e-324, 1e-200, 1e-149, 1e-60):
+        sol = solve(np.array([0.0, 0.0, 0.0, 0.0, 0.0, d]), params)
+        assert sol.capture_time == pytest.approx(0.5, abs=1e-12)
+        assert np.all(np.isfinite(sol.capture_point))
+    assert solve(np.zeros(6), params).capture_time == 0.0

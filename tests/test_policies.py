@@ -75,10 +75,15 @@ def test_heuristics_point_along_the_line_of_sight():
 
 def test_nash_actions_follow_the_solver_headings():
     states = _random_states(32, seed=1)
-    sol = solve(states, PARAMS)
+    sol = solve(states, PARAMS.replace(capture_radius=0.0))  # they plan with point capture
     evader = NashEvader(PARAMS).act(states)
     np.testing.assert_allclose(
         np.arctan2(evader[:, 1], evader[:, 0]), sol.evader_heading, atol=1e-9
+    )
+    aware = NashEvader(PARAMS, radius_aware=True).act(states[:4])
+    sol_r = solve(states[:4], PARAMS)  # the radius-aware plan, on request
+    np.testing.assert_allclose(
+        np.arctan2(aware[:, 1], aware[:, 0]), sol_r.evader_heading, atol=1e-9
     )
     pursuer = PaperNashPursuer(PARAMS).act(states)
     thrusting = np.linalg.norm(pursuer, axis=1) > 0
@@ -171,7 +176,7 @@ def test_first_reach_agrees_with_the_solver_at_the_nash_heading():
     from baselines.policies import first_reach
 
     states = _random_states(64, seed=4)
-    sol = solve(states, PARAMS)
+    sol = solve(states, PARAMS.replace(capture_radius=0.0))  # first_reach is point capture
     velocity = PARAMS.evader_max_speed * np.stack(
         [np.cos(sol.evader_heading), np.sin(sol.evader_heading)], axis=1
     )
@@ -198,3 +203,67 @@ def test_nash_pursuer_mask_forgets_only_selected_rows():
 def test_nash_pursuer_rejects_bad_smoothing():
     with pytest.raises(ValueError, match="smoothing"):
         NashPursuer(PARAMS, dt=0.01, smoothing=-1.0)
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"governor_gain": 0.0},
+        {"governor_gain": np.nan},
+        {"braking": 0.0},
+        {"braking": 1.5},
+        {"turn_tolerance": 0.0},
+    ],
+)
+def test_nash_pursuer_rejects_bad_governor_settings(bad):
+    with pytest.raises(ValueError, match=next(iter(bad))):
+        NashPursuer(PARAMS, dt=0.01, **bad)
+
+
+def test_approach_speed_limit_is_the_side_step_line_then_a_braking_curve():
+    from baselines.policies import approach_speed_limit
+
+    gain, braking = 2.0, 0.5
+    half = braking * PARAMS.pursuer_max_accel
+    c_k = half / gain
+    rho_k = c_k / gain
+    near = np.linspace(0.0, rho_k, 7)
+    np.testing.assert_allclose(approach_speed_limit(near, PARAMS, gain, braking), gain * near)
+    far = np.array([rho_k, rho_k + 0.3, 4.0, 25.0])
+    cap = approach_speed_limit(far, PARAMS, gain, braking)
+    # On the curve, braking at `half` from the cap reaches the line at rho_k exactly.
+    np.testing.assert_allclose(cap**2 - c_k**2, 2 * half * (far - rho_k), rtol=1e-12, atol=1e-15)
+    assert np.all(np.diff(approach_speed_limit(np.linspace(0, 30, 301), PARAMS, gain)) > 0)
+
+
+def _moving_evader_states(n: int, seed: int) -> np.ndarray:
+    states = _random_states(n, seed)
+    states[:, 4:6] += 2.0 * np.sign(states[:, 4:6])  # keep the evader away from the pursuer
+    return states
+
+
+def test_nash_pursuer_governs_only_after_the_evader_turns():
+    """A straight-line evader never meets the governor; after a turn the closing speed is cut."""
+    dt = 0.01
+    states = _moving_evader_states(6, seed=6)
+    w = PARAMS.evader_max_speed * np.array([0.0, 1.0])
+    governed = NashPursuer(PARAMS, dt=dt, governor_gain=2.0)
+    free = NashPursuer(PARAMS, dt=dt)  # the default: no governor
+    for pursuer in (governed, free):
+        pursuer.reset(states)
+    x = states.copy()
+    for _ in range(5):  # straight: the same thrust, governor or not
+        np.testing.assert_array_equal(governed.act(x), free.act(x))
+        x[:, 4:6] += w * dt
+    # The pursuer now rushes at the evader (speed v̄P along the line of sight, 1 m away) and the
+    # evader turns by 90 degrees.
+    los = np.array([1.0, 0.0])
+    x[:, 0:2] = x[:, 4:6] - los
+    x[:, 2:4] = PARAMS.pursuer_max_speed * los
+    turned = np.array([PARAMS.evader_max_speed, 0.0])
+    x[:, 4:6] += (turned - w) * dt  # this step's displacement is `turned * dt`
+    thrust = governed.act(x)
+    assert not np.allclose(thrust, free.act(x))
+    # Closing at v̄P - v̄E = 1.5 m/s > the cap at 1 m: full braking along the line of sight.
+    np.testing.assert_allclose(np.linalg.norm(thrust, axis=1), 1.0, rtol=1e-12)
+    assert np.all(thrust @ los < -0.9)

@@ -204,6 +204,23 @@ def test_self_play_alternates(tmp_path: Path) -> None:
     assert out.stat().st_size > 0
 
 
+def test_self_play_mixes_frozen_and_configured_opponents() -> None:
+    frozen = object()
+    pursuer = train.load_config("pursuer", train.HYPERPARAMS, {})
+    mixed = train.self_play_opponents(frozen, pursuer)
+    fixed = pursuer["opponent"]
+    assert mixed[len(mixed) - len(fixed) :] == fixed
+    assert mixed[: len(mixed) - len(fixed)] == [frozen] * len(fixed)  # mix 0.5: half the envs
+    evader = train.load_config("evader", train.HYPERPARAMS, {"self_play": {"mix": 0.25}})
+    assert train.self_play_opponents(frozen, evader) == [frozen, evader["opponent"]]
+    only = train.load_config("evader", train.HYPERPARAMS, {"self_play": {"mix": 1.0}})
+    assert train.self_play_opponents(frozen, only) is frozen
+    assert train.self_play_opponents(None, pursuer) is None
+    bad = train.load_config("evader", train.HYPERPARAMS, {"self_play": {"mix": 0.0}})
+    with pytest.raises(SystemExit, match=r"self_play\.mix"):
+        train.self_play_opponents(frozen, bad)
+
+
 def test_play_batch_equals_rollout(tiny_run: Path) -> None:
     states = core.sample_initial_states(np.random.default_rng(11), PARAMS, 5)
     for pursuer, evader in (("guidance", "nash_open_loop"), ("pure_pursuit", "pure_evasion")):
@@ -299,7 +316,8 @@ def test_shaping_potential_is_minus_the_nash_value_table() -> None:
     env = train.build_vec_env(config, "pursuer", "nash_open_loop", seed=0)
     env.reset()
     games = env.games
-    np.testing.assert_allclose(games.potentials, -value(games.states, games.params), atol=0.02)
+    point = games.params.replace(capture_radius=0.0)  # the table holds the point-capture value
+    np.testing.assert_allclose(games.potentials, -value(games.states, point), atol=0.02)
     assert games.shaping_gamma == config["ppo"]["gamma"]  # as potential-based shaping needs
 
 
@@ -320,7 +338,8 @@ def test_value_table_is_exact_on_its_grid_and_invariant() -> None:
     states[:, 3] = s * np.sin(turn + sign * a)
     states[:, 4:6] = offset + r[:, None] * np.stack([np.cos(turn), np.sin(turn)], axis=1)
     np.testing.assert_allclose(table(states), table.values[i, j, k], rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(table(states), value(states, PARAMS), rtol=1e-6, atol=1e-6)
+    point = PARAMS.replace(capture_radius=0.0)  # the table holds the point-capture value
+    np.testing.assert_allclose(table(states), value(states, point), rtol=1e-6, atol=1e-6)
     far = np.array([[0.0, 0.0, 0.0, 0.0, 30.0, 0.0]])  # beyond r_max: the closing speed
     edge = np.array([[0.0, 0.0, 0.0, 0.0, 12.0, 0.0]])
     assert table(far)[0] == pytest.approx(table(edge)[0] + 18.0 / 1.5)

@@ -96,14 +96,17 @@ def nash_potential(params: GameParams) -> Callable[[FloatArray], FloatArray]:
     """
     from baselines.nash import value
 
+    point = params.replace(capture_radius=0.0)  # the fast solver; any potential is exact
+
     def potential(states: FloatArray) -> FloatArray:
-        return -np.asarray(value(np.asarray(states).reshape(-1, 6), params), dtype=np.float64)
+        return -np.asarray(value(np.asarray(states).reshape(-1, 6), point), dtype=np.float64)
 
     return potential
 
 
 class NashValueTable:
-    """``V`` of :func:`baselines.nash.value` tabulated once, interpolated in microseconds.
+    """``V`` of :func:`baselines.nash.value` (point capture) tabulated once, interpolated in
+    microseconds.
 
     The game is invariant under rotations and reflections, so ``V`` depends on the distance
     ``r``, the pursuer's speed ``|vP|`` and the angle between ``vP`` and the line of sight only.
@@ -139,7 +142,10 @@ class NashValueTable:
         states[:, 2] = (s * np.cos(a)).ravel()
         states[:, 3] = (s * np.sin(a)).ravel()
         states[:, 4] = r.ravel()  # the evader on the +x axis
-        self.values = np.asarray(value(states, params)).reshape(r.shape)
+        # Point capture: the fast solver (the radius-aware one is 10-40x slower); a potential
+        # need not be the value of the game played, it only guides.
+        point = params.replace(capture_radius=0.0)
+        self.values = np.asarray(value(states, point)).reshape(r.shape)
         self._interp = RegularGridInterpolator((self.distance, self.speed, self.angle), self.values)
 
     def __call__(self, states: npt.ArrayLike) -> FloatArray:

@@ -12,8 +12,9 @@ distribution (pursuer at the origin with speed uniform in ``[0, v̄P]``, evader 
 uniform in ``[1, 10]``, uniform directions) with ``numpy.random.default_rng(--seed)``, seed
 ``EVAL_SEED`` = 7 by default; the training runs validate on seed 20261, never on this set. Each
 pair also plays the paper's two scenarios (their initial states and bounds, the evaluation's
-capture radius). ``V(x0)`` is :func:`baselines.nash.value` (point capture; with a capture radius
-``r`` contact comes about ``r / closing speed`` earlier, so ``T / V`` slightly below 1 is normal).
+capture radius). ``V(x0)`` is :func:`baselines.nash.value` at the evaluation's capture radius (the
+pursuer's reachable region dilated by it; about ``r / (v̄P - v̄E)`` below the point-capture value),
+so Nash vs Nash scores ``T / V`` about 1. The scenario columns show the paper's point-capture V.
 A game not captured within ``--max-time`` counts as ``T = max_time`` in the ratio statistics.
 
 Writes to ``--out``: ``results.md`` (the table printed), ``results.csv`` (one row per pair and
@@ -336,7 +337,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     table = markdown_table(results)
     intro = (
         f"{args.n_states} states, seed {args.seed}, dt {args.dt}, max_time {args.max_time} s; "
-        "T/V uses V(x0) of point capture"
+        "T/V uses V(x0) at the evaluation's capture radius"
     )
     (out / "results.md").write_text(f"{intro}\n\n{table}\n")
     write_csv(out / "results.csv", results)

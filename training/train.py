@@ -48,6 +48,7 @@ from training.common import (
     nash_table_potential,
     nested_update,
     play_batch,
+    policy_name,
     save_atomic,
 )
 
@@ -130,7 +131,7 @@ def load_config(
     config = nested_update(dict(table[env_id]), overrides or {})
     known = {
         "opponent", "n_envs", "n_timesteps", "shaping", "curriculum", "env_kwargs", "features",
-        "policy_kwargs", "ppo", "eval", "checkpoint",
+        "policy_kwargs", "ppo", "eval", "checkpoint", "self_play",
     }  # fmt: skip
     unknown = set(config) - known
     if unknown:
@@ -166,7 +167,7 @@ def radius_at(config: dict[str, Any], progress: float) -> float | None:
 def build_opponent(spec: Any, role: str, params: GameParams, dt: float) -> Policy:
     if isinstance(spec, (list, tuple)):
         policies = [make_opponent(s, OTHER[role], params, dt) for s in spec]
-        return MixedPolicy(policies, [str(s) for s in spec])
+        return MixedPolicy(policies, [policy_name(s) for s in spec])
     return make_opponent(spec, OTHER[role], params, dt)
 
 
@@ -326,6 +327,7 @@ class Run:
         self.val_values = np.asarray(value(self.val_states, self.params))
         self.val_opponent: Any = None
         self.t0 = time.perf_counter()
+        self.cpu0 = time.process_time()
         self.last_validated = -1
 
     def set_radius(self, env: Any, radius: float) -> None:
@@ -347,13 +349,19 @@ class Run:
         scores["timesteps"] = model.num_timesteps
         self.last_validated = model.num_timesteps
         scores["wall_s"] = time.perf_counter() - self.t0
+        # CPU seconds of this process (all threads): the cost on a machine shared with other jobs
+        scores["cpu_s"] = time.process_time() - self.cpu0
         if logger is not None:
             for key in ("capture_rate", "ratio_mean", "ratio_median"):
                 logger.record(f"eval/{key}", scores[key])
         curve = self.dir / "curve.csv"
         new = not curve.exists()
+        fields = list(scores)
+        if not new:  # a resumed run keeps the columns its curve started with
+            with open(curve, newline="") as f:
+                fields = next(csv.reader(f), fields)
         with open(curve, "a", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(scores))
+            writer = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
             if new:
                 writer.writeheader()
             writer.writerow(scores)
@@ -364,7 +372,8 @@ class Run:
         print(
             f"[{self.role} {model.num_timesteps}] capture {scores['capture_rate']:.3f} "
             f"T/V mean {scores['ratio_mean']:.4f} median {scores['ratio_median']:.4f} "
-            f"(validation {took:.1f} s, wall {scores['wall_s']:.0f} s)",
+            f"(validation {took:.1f} s, wall {scores['wall_s']:.0f} s, "
+            f"cpu {scores['cpu_s']:.0f} s)",
             flush=True,
         )
         return scores
@@ -434,17 +443,20 @@ def train_role(
 ) -> tuple[Any, Run, bool]:
     """Train (or continue) one role. Returns ``(model, run, interrupted)``.
 
-    ``opponent`` (a policy object) replaces the configured one (self-play); ``steps`` trains that
+    ``opponent`` (a policy object, or a list of them and names, one per env in turn) replaces the
+    configured one (self-play); ``steps`` trains that
     many more steps instead of up to ``n_timesteps``; ``model`` continues a model in memory.
     """
     import torch
 
     torch.set_num_threads(1)
     run_dir.mkdir(parents=True, exist_ok=True)
-    label = getattr(opponent, "name", None) or str(config["opponent"])
+    # A self-play list validates against its first entry (the other role's frozen policy).
+    lead = opponent[0] if isinstance(opponent, list) else opponent
+    label = getattr(lead, "name", None) or str(config["opponent"])
     run = Run(role, config, seed, run_dir, label)
-    if opponent is not None:
-        run.val_opponent = opponent
+    if lead is not None:
+        run.val_opponent = lead
     if resume is not None:
         model = load_ppo(resume)  # a CheckpointError here leaves the run directory untouched
         if model.observation_space.shape != (core.OBSERVATION_SIZE,):
@@ -464,6 +476,7 @@ def train_role(
         model.tensorboard_log = str(run_dir / "tb")
     run.radius = radius_at(config, done / run.total)
     run.t0 = time.perf_counter()
+    run.cpu0 = time.process_time()
     curve = run_dir / "curve.csv"
     if curve.exists():  # a resumed run keeps its best-so-far
         with open(curve) as f:
@@ -506,6 +519,32 @@ def resume_path(path: Path) -> Path:
     return path
 
 
+def self_play_opponents(frozen: Any, config: dict[str, Any]) -> Any:
+    """The opponents of one self-play round: the other role's frozen policy in a fraction
+    ``self_play.mix`` of the envs, the configured opponents in the rest (so that a role does not
+    forget how to play them while it chases the other's latest policy). ``None`` before the other
+    role has a policy (round 0 plays the configured opponents only)."""
+    if frozen is None:
+        return None
+    mix = float(config.get("self_play", {}).get("mix", 1.0))
+    if not 0.0 < mix <= 1.0:
+        raise SystemExit(f"self_play.mix must be in (0, 1], got {mix}")
+    if mix == 1.0:
+        return frozen
+    spec = config["opponent"]
+    fixed = list(spec) if isinstance(spec, (list, tuple)) else [spec]
+    copies = max(1, round(mix / (1.0 - mix) * len(fixed)))
+    return [frozen] * copies + fixed
+
+
+def _describe(opponent: Any, config: dict[str, Any]) -> str:
+    if opponent is None:
+        return str(config["opponent"])
+    if isinstance(opponent, list):
+        return "[" + ", ".join(getattr(o, "name", None) or str(o) for o in opponent) + "]"
+    return getattr(opponent, "name", None) or str(opponent)
+
+
 def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
     """Alternating self-play: each round trains the pursuer against the evader's frozen latest
     policy, then the evader against the pursuer's. Round 0's opponents are the configured ones."""
@@ -518,13 +557,12 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
     for k in range(args.rounds):
         for role in ("pursuer", "evader"):
             other = models[OTHER[role]]
-            opponent = (
+            frozen = (
                 None if other is None else PPOPolicy(other, OTHER[role], name=f"ppo_{OTHER[role]}")
             )
-            print(
-                f"self-play round {k}: {role} vs {opponent or configs[role]['opponent']}",
-                flush=True,
-            )
+            opponent = self_play_opponents(frozen, configs[role])
+            label = _describe(opponent, configs[role])
+            print(f"self-play round {k}: {role} vs {label}", flush=True)
             models[role], _, interrupted = train_role(
                 role,
                 configs[role],

@@ -18,6 +18,8 @@
 #   eval          the validation callback: every `freq` steps, `n_states` states drawn with `seed`
 #                 (distinct from the evaluation set's seed) at the final capture radius, at `dt`
 #   checkpoint    every `freq` steps an atomic ckpt_<timesteps>.zip, keeping the last `keep`
+#   self_play     --self-play only: `mix` = fraction of the envs that play the other role's frozen
+#                 latest policy; the rest play `opponent` (1.0: the frozen policy only)
 
 pe_env/Pursuer-v0:
   opponent: [nash_open_loop, pure_evasion, straight, nash_open_loop]
@@ -48,6 +50,7 @@ pe_env/Pursuer-v0:
     sde_sample_freq: 8
   eval: {freq: 100000, n_states: 64, seed: 20261, max_time: 20.0, dt: 0.01}
   checkpoint: {freq: 100000, keep: 3}
+  self_play: {mix: 0.5}
 
 pe_env/Evader-v0:
   opponent: nash
@@ -78,3 +81,4 @@ pe_env/Evader-v0:
     sde_sample_freq: 8
   eval: {freq: 100000, n_states: 64, seed: 20261, max_time: 20.0, dt: 0.01}
   checkpoint: {freq: 100000, keep: 3}
+  self_play: {mix: 0.5}
