@@ -459,6 +459,11 @@ class _HJIPolicy:
         angle = np.arctan2(frame[:, 1], frame[:, 0]) + frame[:, 2] * phi
         return np.stack([np.cos(angle), np.sin(angle)], axis=1), rho
 
+    def act(self, states: npt.ArrayLike) -> FloatArray:
+        batch, single = as_state_batch(states)
+        action, _ = self._choose(batch)
+        return action[0] if single else action
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.params}, grid {self.grid.label()})"
 
@@ -471,22 +476,12 @@ class HJIPursuer(_HJIPolicy):
 
     role = "pursuer"
 
-    def act(self, states: npt.ArrayLike) -> FloatArray:
-        batch, single = as_state_batch(states)
-        action, _ = self._choose(batch)
-        return action[0] if single else action
-
 
 class HJIEvader(_HJIPolicy):
     """Evader ("hji"): full speed along the scheme's arg-max of the lower game,
     ``argmax_w min_a`` of one step from the current state. As :class:`HJIPursuer`."""
 
     role = "evader"
-
-    def act(self, states: npt.ArrayLike) -> FloatArray:
-        batch, single = as_state_batch(states)
-        action, _ = self._choose(batch)
-        return action[0] if single else action
 
 
 # ------------------------------------------------------------------------------------------------

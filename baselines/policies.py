@@ -88,7 +88,8 @@ def planning_params(params: GameParams, radius_aware: bool) -> GameParams:
 
 
 class _Stateless:
-    """Base for policies that keep no plan: ``reset`` does nothing.
+    """Base of the policies of this module: ``params``, ``dt`` and the planning bounds;
+    ``reset`` does nothing (policies that keep a plan, :class:`_OpenLoop`, override it).
 
     ``radius_aware`` (Nash policies only): plan with ``solve`` at the game's capture radius
     instead of point capture (:func:`planning_params`).
@@ -169,7 +170,7 @@ class NashEvader(_Stateless):
         return _out(_heading_vector(np.atleast_1d(sol.evader_heading)), single)
 
 
-class _OpenLoop:
+class _OpenLoop(_Stateless):
     """Plans with :func:`baselines.nash.solve` at :meth:`reset` and then follows the plan.
 
     ``reset(states, mask)`` (re)plans the rows where ``mask`` is true (all rows when ``mask`` is
@@ -177,15 +178,10 @@ class _OpenLoop:
     from the first states it sees.
     """
 
-    role: str
-
     def __init__(
         self, params: GameParams, dt: float | None = None, radius_aware: bool = False
     ) -> None:
-        self.params = params
-        self.dt = dt
-        self.radius_aware = bool(radius_aware)
-        self.plan_params = planning_params(params, self.radius_aware)
+        super().__init__(params, dt, radius_aware)
         self._heading: FloatArray | None = None
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
@@ -205,9 +201,6 @@ class _OpenLoop:
             self.reset(batch)
         assert self._heading is not None
         return self._heading
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}({self.params})"
 
 
 class NashPursuerOpenLoop(_OpenLoop):

@@ -221,6 +221,26 @@ def test_self_play_mixes_frozen_and_configured_opponents() -> None:
         train.self_play_opponents(frozen, bad)
 
 
+def test_mixed_policy_rows_and_one_call_per_distinct_policy() -> None:
+    class Tag:
+        def __init__(self, value: float) -> None:
+            self.value, self.calls = value, 0
+
+        def reset(self, states, mask=None) -> None:
+            pass
+
+        def act(self, states):
+            self.calls += 1
+            return np.full((len(states), 2), self.value)
+
+    frozen, other = Tag(1.0), Tag(2.0)
+    mixed = train.MixedPolicy([frozen, frozen, other], ["a", "a", "b"])
+    actions = mixed.act(np.zeros((7, 6)))
+    # row i is played by entry i % 3; the repeated object is called once, on all its rows
+    np.testing.assert_array_equal(actions[:, 0], [1, 1, 2, 1, 1, 2, 1])
+    assert (frozen.calls, other.calls) == (1, 1)
+
+
 def test_play_batch_equals_rollout(tiny_run: Path) -> None:
     states = core.sample_initial_states(np.random.default_rng(11), PARAMS, 5)
     for pursuer, evader in (("guidance", "nash_open_loop"), ("pure_pursuit", "pure_evasion")):

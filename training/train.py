@@ -75,22 +75,31 @@ class LinearSchedule:
 
 
 class MixedPolicy:
-    """Several opponent policies over one batch: row ``i`` is played by ``policies[i % k]``."""
+    """Several opponent policies over one batch: row ``i`` is played by ``policies[i % k]``.
+
+    An object listed several times (self-play's frozen policy, weighted by repetition) is called
+    once per step, on all of its rows."""
 
     def __init__(self, policies: Sequence[Policy], names: Sequence[str]) -> None:
         self.policies = list(policies)
         self.names = list(names)
+        self._players = list({id(p): p for p in self.policies}.values())
         self._rows: list[npt.NDArray[np.intp]] | None = None
+        self._n = -1
 
     def _rows_for(self, n: int) -> list[npt.NDArray[np.intp]]:
-        if self._rows is None or sum(len(r) for r in self._rows) != n:
-            k = len(self.policies)
-            self._rows = [np.arange(j, n, k) for j in range(k)]
+        """The rows of each distinct policy (in :attr:`_players` order), for a batch of ``n``."""
+        if self._rows is None or self._n != n:
+            owner = np.array([self._players.index(p) for p in self.policies])[
+                np.arange(n) % len(self.policies)
+            ]
+            self._rows = [np.flatnonzero(owner == j) for j in range(len(self._players))]
+            self._n = n
         return self._rows
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
         states = np.asarray(states)
-        for policy, rows in zip(self.policies, self._rows_for(len(states)), strict=True):
+        for policy, rows in zip(self._players, self._rows_for(len(states)), strict=True):
             if len(rows):
                 sub_mask = None if mask is None else np.asarray(mask)[rows]
                 if sub_mask is None or sub_mask.any():
@@ -99,7 +108,7 @@ class MixedPolicy:
     def act(self, states: npt.ArrayLike) -> npt.NDArray[np.float64]:
         states = np.asarray(states)
         actions = np.zeros((len(states), 2))
-        for policy, rows in zip(self.policies, self._rows_for(len(states)), strict=True):
+        for policy, rows in zip(self._players, self._rows_for(len(states)), strict=True):
             if len(rows):
                 actions[rows] = policy.act(states[rows])
         return actions
