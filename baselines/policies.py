@@ -34,6 +34,7 @@ states: ``docs/closed_loop.md``). The "nash" evader is the paper's, re-planned e
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -43,6 +44,7 @@ from pe_env.params import GameParams
 from pe_env.policy import as_state_batch
 
 __all__ = [
+    "GovernedNashPursuer",
     "NashEvader",
     "NashEvaderOpenLoop",
     "NashPursuer",
@@ -292,12 +294,26 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
     # straight line at v̄P - |w| at least, having lost at most that time's travel.
     horizon = 2.0 * vmax / a + (dist + 2.0 * (vmax + speed) * vmax / a) / (vmax - speed)
 
+    # Eq. (tptp) as in `time_to_max_speed`, with the per-row terms hoisted out of the search
+    # (the same operations on the same numbers: the result is bit for bit that function's).
+    vs = vp / vmax
+    spare = np.maximum(1.0 - (vs[:, 0] * vs[:, 0] + vs[:, 1] * vs[:, 1]), 0.0)[:, None]
+    vsx, vsy = vs[:, 0:1], vs[:, 1:2]
+    unit_time = vmax / a
+
     def gap(t, rows=slice(None)):
-        q = d0[rows, None, :] + rel[rows, None, :] * t[..., None]
-        heading = np.arctan2(q[..., 1], q[..., 0])
-        t_cap = np.asarray(time_to_max_speed(vp[rows, None, :], heading, params))
+        qx = d0[rows, 0, None] + rel[rows, 0, None] * t
+        qy = d0[rows, 1, None] + rel[rows, 1, None] * t
+        heading = np.arctan2(qy, qx)
+        ux, uy = np.cos(heading), np.sin(heading)
+        s = vsx[rows] * ux + vsy[rows] * uy
+        big_s = np.sqrt(spare[rows] + s * s)
+        positive = s > 0.0
+        t_cap = np.subtract(big_s, s)
+        np.divide(np.broadcast_to(spare[rows], s.shape), big_s + s, out=t_cap, where=positive)
+        t_cap *= unit_time
         m = np.minimum(t, t_cap)
-        return a * (m * t - 0.5 * m * m) - np.hypot(q[..., 0], q[..., 1]), heading
+        return a * (m * t - 0.5 * m * m) - np.hypot(qx, qy), heading
 
     # Uniform in t and geometric (relative spacing ~11%), so that a short window of contact is
     # found both far ahead and just before the end.
@@ -526,6 +542,34 @@ class NashPursuer:
 
     def __repr__(self) -> str:
         return (
-            f"NashPursuer({self.params}, dt={self.dt}, smoothing={self.smoothing}, "
+            f"{type(self).__name__}({self.params}, dt={self.dt}, smoothing={self.smoothing}, "
             f"governor_gain={self.governor_gain:g}, turn_tolerance={self.turn_tolerance:g})"
         )
+
+
+class GovernedNashPursuer(NashPursuer):
+    """:class:`NashPursuer` with the end-game governor on ("nash_governed"), its gain at the
+    side-step bound ``āP / (2 v̄E)`` unless given.
+
+    The intercept of the observed course is what learned evaders exploit: a PPO evader trained
+    against "nash" draws it into passes about 0.2 m wide at about 1 m/s, turns it round and
+    repeats (at the default radius 0.1 it is not captured within 60 s from 63% of the
+    evaluation states). With the closing speed capped once the evader has turned, the same
+    evaders are captured from every state measured (a PPO evader trained against this pursuer
+    reached 1.30 V). It is the alternative, not the default: it is slower against pure evasion
+    (1.33 V against 1.00) and against evaders that run, then turn back (the open-loop search of
+    :mod:`baselines.exploit` finds up to 4.4 V against it, 2.7 V against "nash"), and under
+    Scenario I's bounds at radius 0.1 it missed one of three re-planned Nash evaders that
+    "nash" captures (``docs/closed_loop.md``, "A less exploitable pursuer").
+    """
+
+    def __init__(
+        self,
+        params: GameParams,
+        dt: float | None = None,
+        governor_gain: float | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if governor_gain is None:
+            governor_gain = params.pursuer_max_accel / (2.0 * params.evader_max_speed)
+        super().__init__(params, dt, governor_gain=governor_gain, **kwargs)

@@ -278,6 +278,7 @@ register_opponent(
 register_opponent(
     "nash_paper", "baselines.policies:PaperNashPursuer", "baselines.policies:NashEvader"
 )
+register_opponent("nash_governed", "baselines.policies:GovernedNashPursuer", None)
 register_opponent(
     "nash_paper_open_loop",
     "baselines.policies:NashPursuerOpenLoop",

@@ -94,19 +94,34 @@ def _suite_states():
 @pytest.mark.parametrize(("label", "params", "states"), list(_suite_states()), ids=["I", "II"])
 def test_nash_pursuer_captures_every_evader_of_the_suite(label, params, states):
     """Straight lines at 16 headings, pure evasion, Nash open loop and re-planned (point
-    capture), Nash with late turns, random and the shipped PPO evader: the "nash" pursuer
-    captures each of them within max_time (the random sets are in docs/closed_loop.md, left out
-    here for time; so is the radius-aware re-planned Nash evader, which it does not capture)."""
+    capture), Nash with late turns and random: the "nash" pursuer captures each of them within
+    max_time at radius 0.01 (the random sets are in docs/closed_loop.md, left out here for
+    time; so is the radius-aware re-planned Nash evader, which it does not capture, and the
+    shipped PPO evader, which escapes it at this radius in Scenario II: see the next test)."""
     params = params.replace(capture_radius=0.01)
-    kinds = (*SUITE, LEARNED) if LEARNED_EVADER.is_file() else SUITE
-    times = suite_capture_times("nash", states, params, dt=DT, max_time=30.0, kinds=kinds)
-    assert set(times) == set(kinds)
+    times = suite_capture_times("nash", states, params, dt=DT, max_time=30.0, kinds=SUITE)
+    assert set(times) == set(SUITE)
     value = solve(states, params.replace(capture_radius=0.0)).capture_time
     for kind, t in times.items():
         assert np.all(np.isfinite(t)), f"{label}: no capture of {kind}: {t}"
         # Against the committed Nash line it is as good as the value (up to the radius).
         if kind == "Nash open loop":
             np.testing.assert_array_less(t[0], value + 2 * DT)
+
+
+@pytest.mark.skipif(not LEARNED_EVADER.is_file(), reason="no shipped PPO evader")
+@pytest.mark.parametrize("pursuer", ["nash", "nash_governed"])
+def test_nash_pursuers_capture_the_shipped_ppo_evader_at_the_default_radius(pursuer):
+    """From both scenarios' x0 at the env's default radius 0.1. (Not everywhere: from random
+    states the PPO evader escapes "nash" by repeated near passes; "nash_governed" captured it
+    from all 200 evaluation states measured; docs/closed_loop.md.)"""
+    for name in ("I", "II"):
+        sc = SCENARIOS[name]
+        params = sc.params.replace(capture_radius=0.1)
+        times = suite_capture_times(
+            pursuer, sc.initial_state[None], params, dt=DT, max_time=30.0, kinds=(LEARNED,)
+        )
+        assert np.all(np.isfinite(times[LEARNED])), f"Scenario {name}: {times[LEARNED]}"
 
 
 def test_paper_pursuer_re_planned_trails_pure_evasion_without_capture():

@@ -267,3 +267,23 @@ def test_nash_pursuer_governs_only_after_the_evader_turns():
     # Closing at v̄P - v̄E = 1.5 m/s > the cap at 1 m: full braking along the line of sight.
     np.testing.assert_allclose(np.linalg.norm(thrust, axis=1), 1.0, rtol=1e-12)
     assert np.all(thrust @ los < -0.9)
+
+
+def test_nash_governed_is_the_nash_pursuer_with_the_side_step_gain():
+    """The "nash_governed" pursuer: the governor on at gain āP / (2 v̄E) unless given."""
+    from baselines.policies import GovernedNashPursuer
+
+    params = PARAMS.replace(pursuer_max_accel=3.0)
+    pursuer = make_policy("nash_governed", "pursuer", params, dt=0.01)
+    assert type(pursuer) is GovernedNashPursuer and pursuer.dt == 0.01
+    assert pursuer.governor_gain == 3.0 / (2 * PARAMS.evader_max_speed)
+    assert GovernedNashPursuer(params, 0.01, governor_gain=2.5, braking=0.3).braking == 0.3
+    with pytest.raises(ValueError, match="no evader policy"):
+        make_policy("nash_governed", "evader", params)
+    # Until the evader turns it is "nash", step for step.
+    states = _moving_evader_states(5, seed=3)
+    free = NashPursuer(params, dt=0.01)
+    x = states.copy()
+    for _ in range(4):
+        np.testing.assert_array_equal(pursuer.act(x), free.act(x))
+        x[:, 4:6] += params.evader_max_speed * np.array([0.6, 0.8]) * 0.01

@@ -52,6 +52,7 @@ DEFAULT_PAIRS = (
 CROSS_PURSUERS = (
     str(PRETRAINED / "pursuer_ppo.zip"),
     "nash",
+    "nash_governed",
     "nash_open_loop",
     "guidance",
     "pure_pursuit",

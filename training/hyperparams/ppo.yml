@@ -48,7 +48,9 @@ pe_env/Pursuer-v0:
     max_grad_norm: 0.5
     use_sde: true
     sde_sample_freq: 8
-  eval: {freq: 100000, n_states: 64, seed: 20261, max_time: 20.0, dt: 0.01}
+  # 256 validation states: the mean T/V is carried by the ~5% of close-range states where the
+  # pursuer passes the evader and comes back; 64 states hold about 3 of them (session 4)
+  eval: {freq: 100000, n_states: 256, seed: 20261, max_time: 20.0, dt: 0.01}
   checkpoint: {freq: 100000, keep: 3}
   self_play: {mix: 0.5}
 
