@@ -555,12 +555,13 @@ class GovernedNashPursuer(NashPursuer):
     against "nash" draws it into passes about 0.2 m wide at about 1 m/s, turns it round and
     repeats (at the default radius 0.1 it is not captured within 60 s from 63% of the
     evaluation states). With the closing speed capped once the evader has turned, the same
-    evaders are captured from every state measured (a PPO evader trained against this pursuer
-    reached 1.30 V). It is the alternative, not the default: it is slower against pure evasion
-    (1.33 V against 1.00) and against evaders that run, then turn back (the open-loop search of
-    :mod:`baselines.exploit` finds up to 4.4 V against it, 2.7 V against "nash"), and under
-    Scenario I's bounds at radius 0.1 it missed one of three re-planned Nash evaders that
-    "nash" captures (``docs/closed_loop.md``, "A less exploitable pursuer").
+    evaders are captured from every state measured (PPO evaders trained against this pursuer
+    reached 1.30-1.47 V, three seeds). It is the alternative, not the default: it is slower
+    against pure evasion (1.33 V against 1.00) and against evaders that run, then turn back
+    (the open-loop search of :mod:`baselines.exploit` finds up to 4.4 V against it, 2.7 V
+    against "nash"), and under Scenario I's bounds at radius 0.1 it missed one of three
+    re-planned Nash evaders that "nash" captures (``docs/closed_loop.md``, "A less exploitable
+    pursuer").
     """
 
     def __init__(
