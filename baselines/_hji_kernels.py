@@ -159,6 +159,28 @@ def _solve_node(a_mat, b_mat, w0, upper):
     return best
 
 
+@nb.njit(cache=True, inline="always")
+def _captured(a_up, b_up, a_lo, b_lo, a, e, s, h):
+    """Control pair ``(a, e)`` captures at fraction ``s`` of the step: its value is the Kruzkov
+    cost ``1 - exp(-s h)`` of getting there, in both games, with no dependence on the node."""
+    cost = 1.0 - math.exp(-s * h)
+    a_up[a, e] = cost
+    a_lo[a, e] = cost
+    b_up[a, e] = 0.0
+    b_lo[a, e] = 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _close_node(a_up, b_up, a_lo, b_lo, self_up, self_lo):
+    """The node's new upper and lower values (:func:`_solve_node`) and the larger of their
+    changes, measured in time: ``dT = dW / (1 - W)``."""
+    up = _solve_node(a_up, b_up, self_up, True)
+    lo = _solve_node(a_lo, b_lo, self_lo, False)
+    change_up = abs(up - self_up) / max(1.0 - max(up, self_up), 1e-300)
+    change_lo = abs(lo - self_lo) / max(1.0 - max(lo, self_lo), 1e-300)
+    return up, lo, max(change_up, change_lo)
+
+
 @nb.njit(cache=True)
 def sweep3(
     w_up,
@@ -225,11 +247,7 @@ def sweep3(
                         y1 = evader_step[e, 1] - py
                         s = _segment_hit(rho, 0.0, x1, y1, r)
                         if s >= 0.0:
-                            cost = 1.0 - math.exp(-s * h)
-                            a_up[a, e] = cost
-                            a_lo[a, e] = cost
-                            b_up[a, e] = 0.0
-                            b_lo[a, e] = 0.0
+                            _captured(a_up, b_up, a_lo, b_lo, a, e, s, h)
                             continue
                         rho1 = math.sqrt(x1 * x1 + y1 * y1)
                         ex = x1 / rho1
@@ -246,13 +264,7 @@ def sweep3(
                         )
                         a_lo[a, e] = step_cost + decay * (value - alpha * self_lo)
                         b_lo[a, e] = decay * alpha
-                up = _solve_node(a_up, b_up, self_up, True)
-                lo = _solve_node(a_lo, b_lo, self_lo, False)
-                # Changes measured in time: dT = dW / (1 - W).
-                change = abs(up - self_up) / max(1.0 - max(up, self_up), 1e-300)
-                if change > worst:
-                    worst = change
-                change = abs(lo - self_lo) / max(1.0 - max(lo, self_lo), 1e-300)
+                up, lo, change = _close_node(a_up, b_up, a_lo, b_lo, self_up, self_lo)
                 if change > worst:
                     worst = change
                 w_up[i, j, k] = up
@@ -350,11 +362,7 @@ def sweep4(w_up, w_lo, disp, vnew, evader_step, lo, dx, vlo, dvv, r, h, slope, o
                             y1 = y + evader_step[e, 1] - py
                             s = _segment_hit(x, y, x1, y1, r)
                             if s >= 0.0:
-                                cost = 1.0 - math.exp(-s * h)
-                                a_up[a, e] = cost
-                                a_lo[a, e] = cost
-                                b_up[a, e] = 0.0
-                                b_lo[a, e] = 0.0
+                                _captured(a_up, b_up, a_lo, b_lo, a, e, s, h)
                                 continue
                             value, alpha = _interp4(
                                 w_up, x1, y1, vx, vy, lo, dx, n, vlo, dvv, m, slope, i, j, k, l_
@@ -366,12 +374,7 @@ def sweep4(w_up, w_lo, disp, vnew, evader_step, lo, dx, vlo, dvv, r, h, slope, o
                             )
                             a_lo[a, e] = step_cost + decay * (value - alpha * self_lo)
                             b_lo[a, e] = decay * alpha
-                    up = _solve_node(a_up, b_up, self_up, True)
-                    low = _solve_node(a_lo, b_lo, self_lo, False)
-                    change = abs(up - self_up) / max(1.0 - max(up, self_up), 1e-300)
-                    if change > worst:
-                        worst = change
-                    change = abs(low - self_lo) / max(1.0 - max(low, self_lo), 1e-300)
+                    up, low, change = _close_node(a_up, b_up, a_lo, b_lo, self_up, self_lo)
                     if change > worst:
                         worst = change
                     w_up[i, j, k, l_] = up

@@ -46,6 +46,8 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from baselines.nash import _golden_min
+from baselines.policies import first_reach, limit_norm
 from pe_env.dynamics import pursuer_motion
 from pe_env.params import SCENARIOS, GameParams
 from pe_env.policy import as_state_batch
@@ -387,8 +389,7 @@ def _pursuer_tables(velocity: FloatArray, grid_params: GameParams, n_thrust: int
     """Displacement and final velocity (..., n_thrust, 2) of the pursuer over one step from
     ``velocity`` (..., 2) (projected onto the cap), exact closed form."""
     vmax = grid_params.pursuer_max_speed
-    speed = np.hypot(velocity[..., 0], velocity[..., 1])
-    v = velocity * np.minimum(1.0, vmax / np.maximum(speed, 1e-300))[..., None]
+    v = limit_norm(velocity, vmax)
     thrust = grid_params.pursuer_max_accel * _directions(n_thrust)
     vb = np.broadcast_to(v[..., None, :], (*v.shape[:-1], n_thrust, 2))
     ub = np.broadcast_to(thrust, vb.shape)
@@ -489,6 +490,29 @@ class HJIEvader(_HJIPolicy):
 # ------------------------------------------------------------------------------------------------
 
 
+def _iterate(sweep, tau, tol, max_sweeps, time_limit, verbose, label):
+    """Gauss-Seidel sweeps ``sweep(k)`` (its largest change of ``W``-time, in units of ``tau``)
+    until a sweep changes no node by more than ``tol`` seconds, ``max_sweeps`` or ``time_limit``
+    wall seconds: ``(sweeps, residual in seconds, wall seconds)``."""
+    start = time.perf_counter()
+    residual = math.inf
+    sweeps = 0
+    while sweeps < max_sweeps and residual > tol:
+        residual = tau * sweep(sweeps)
+        sweeps += 1
+        if verbose and (sweeps % 10 == 0 or residual <= tol):
+            print(f"  {label}sweep {sweeps}: max dT {residual:.3g} s", flush=True)
+        if time.perf_counter() - start > time_limit:
+            break
+    return sweeps, float(residual), time.perf_counter() - start
+
+
+def _times(w: FloatArray, tau: float) -> FloatArray:
+    """Capture times ``T = -tau log(1 - W)`` of Kruzkov values (``inf`` at ``W = 1``)."""
+    with np.errstate(divide="ignore"):
+        return -tau * np.log1p(-w)
+
+
 def solve_grid(
     params: GameParams,
     n_rho: int = 80,
@@ -567,23 +591,15 @@ def solve_grid(
     w_lo[0] = 0.0
     # The kernel measures time in units of tau (the Kruzkov transform's unit).
     slope = 1.0 / ((params.pursuer_max_speed - params.evader_max_speed) * tau)
-    start = time.perf_counter()
-    residual = math.inf
-    sweeps = 0
-    while sweeps < max_sweeps and residual > tol:
-        residual = tau * kernels.sweep3(
+
+    def sweep(k: int) -> float:
+        return kernels.sweep3(
             w_up, w_lo, disp, vnew, evader_step, rho, r, stretch, empty.du, vg, dv, h / tau,
-            slope, _SWEEP_ORDERS[sweeps % len(_SWEEP_ORDERS)],
+            slope, _SWEEP_ORDERS[k % len(_SWEEP_ORDERS)],
         )  # fmt: skip
-        sweeps += 1
-        if verbose and (sweeps % 10 == 0 or residual <= tol):
-            print(f"  sweep {sweeps}: max dT {residual:.3g} s", flush=True)
-        if time.perf_counter() - start > time_limit:
-            break
-    seconds = time.perf_counter() - start
-    with np.errstate(divide="ignore"):
-        upper = -tau * np.log1p(-w_up)
-        lower = -tau * np.log1p(-w_lo)
+
+    sweeps, residual, seconds = _iterate(sweep, tau, tol, max_sweeps, time_limit, verbose, "")
+    upper, lower = _times(w_up, tau), _times(w_lo, tau)
     return HJIGrid(
         params, n_rho, n_speed, rho_max, stretch, h, n_thrust, n_evader, upper, lower, sweeps,
         float(residual), seconds,
@@ -638,7 +654,7 @@ class Grid4D:
                 for b, f in zip(bits, frac, strict=True):
                     weight = weight * (f if b else 1.0 - f)
                 total += weight * w[tuple(i + b for i, b in zip(idx, bits, strict=True))]
-            out.append(-tau * np.log1p(-total))
+            out.append(_times(total, tau))
         return out[0], out[1]
 
 
@@ -674,24 +690,17 @@ def solve_grid_4d(
     w_up = np.ascontiguousarray(np.broadcast_to(-np.expm1(-t0 / tau)[:, :, None, None], shape))
     w_lo = w_up.copy()
     slope = 1.0 / ((vmax - params.evader_max_speed) * tau)
-    start = time.perf_counter()
-    residual = math.inf
-    sweeps = 0
-    while sweeps < max_sweeps and residual > tol:
-        residual = tau * kernels.sweep4(
+
+    def sweep(k: int) -> float:
+        return kernels.sweep4(
             w_up, w_lo, disp, vnew, evader_step, -half_width, dx, -vmax, vel[1] - vel[0], r,
-            h / tau, slope, _SWEEP_ORDERS_4D[sweeps % len(_SWEEP_ORDERS_4D)],
+            h / tau, slope, _SWEEP_ORDERS_4D[k % len(_SWEEP_ORDERS_4D)],
         )  # fmt: skip
-        sweeps += 1
-        if verbose and sweeps % 10 == 0:
-            print(f"  4-D sweep {sweeps}: max dT {residual:.3g} s", flush=True)
-        if time.perf_counter() - start > time_limit:
-            break
-    with np.errstate(divide="ignore"):
-        upper, lower = -tau * np.log1p(-w_up), -tau * np.log1p(-w_lo)
+
+    sweeps, residual, seconds = _iterate(sweep, tau, tol, max_sweeps, time_limit, verbose, "4-D ")
     return Grid4D(
-        params, half_width, n_pos, n_vel, h, upper, lower, sweeps, float(residual),
-        time.perf_counter() - start,
+        params, half_width, n_pos, n_vel, h, _times(w_up, tau), _times(w_lo, tau), sweeps,
+        residual, seconds,
     )  # fmt: skip
 
 
@@ -707,8 +716,6 @@ def min_time_to_disk(states: npt.ArrayLike, params: GameParams, n_angles: int = 
     in ``n_angles`` boundary angles, then refined by golden-section search). Constant thrust is
     the exact optimum of reaching a point with free final velocity before the cap binds (the
     velocity costate is ``λ_p (T - t)``); the callers check that the cap is not reached."""
-    from baselines.policies import first_reach
-
     batch, _ = as_state_batch(states)
     r = params.capture_radius
     point = params.replace(capture_radius=0.0)
@@ -725,14 +732,8 @@ def min_time_to_disk(states: npt.ArrayLike, params: GameParams, n_angles: int = 
     table = np.stack([times(np.full(n, a)) for a in angles], axis=1)
     best = np.argmin(table, axis=1)
     step = 2.0 * np.pi / n_angles
-    lo, hi = angles[best] - step, angles[best] + step
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    for _ in range(40):
-        m1, m2 = hi - g * (hi - lo), lo + g * (hi - lo)
-        left = times(m1) < times(m2)
-        hi = np.where(left, m2, hi)
-        lo = np.where(left, lo, m1)
-    out = np.minimum(table.min(axis=1), times(0.5 * (lo + hi)))
+    _, refined = _golden_min(times, angles[best] - step, angles[best] + step, n_iter=40)
+    out = np.minimum(table.min(axis=1), refined)
     inside = np.hypot(batch[:, 4] - batch[:, 0], batch[:, 5] - batch[:, 1]) <= r
     return np.where(inside, 0.0, out)
 

@@ -1697,6 +1697,17 @@ def _entry_exit(ox, oy, px, py, e, r, uex, uey):
     return chi, mid - half, mid + half
 
 
+def _contact_objective(chi, s_lo, s_hi, tcap, r):
+    """``(G, inside, late)`` of :meth:`_Lines.objective` from the terms of ``_dilated_terms``:
+    ``G = max(s_lo, t_θ)`` where the line enters the r-disk while or after the pursuer coasts
+    (``late``: ``s_hi >= t_θ``), ``2 t_θ - s_hi`` before that, ``+inf`` where it misses the disk
+    (``inside``: ``|chi| <= r``)."""
+    inside = np.abs(chi) <= r
+    late = s_hi >= tcap
+    g = np.where(late, np.maximum(s_lo, tcap), 2.0 * tcap - s_hi)
+    return np.where(inside, g, np.inf), inside, late
+
+
 def _thrust_grid(dx, dy, vx, vy):
     """Per state: the thrust headings the dilated first contact scans, sorted, ``(n, K)``, with
     their cyclic neighbours and the saturated terms ``(O, p, t_θ)`` there.
@@ -1778,11 +1789,8 @@ class _Lines:
         where the line enters the r-disk while or after the pursuer coasts (``s_hi >= t_θ``),
         continued past that by ``2 t_θ - s_hi`` (not a capture: ``valid`` False); ``+inf``
         where the line misses the disk."""
-        chi, s_lo, s_hi, tcap = self.terms(i, theta)
-        inside = np.abs(chi) <= self.r
-        late = s_hi >= tcap
-        g = np.where(late, np.maximum(s_lo, tcap), 2.0 * tcap - s_hi)
-        return np.where(inside, g, np.inf), inside & late
+        g, inside, late = _contact_objective(*self.terms(i, theta), self.r)
+        return g, inside & late
 
     def margin(self, i, theta):
         """``r - |chi|``: ``>= 0`` where the line passes within r of the trajectory."""
@@ -1831,9 +1839,7 @@ class _Lines:
         chi, s_lo, s_hi = _entry_exit(
             ox, oy, px, py, self.e, self.r, self.uex[:, None], self.uey[:, None]
         )
-        inside = np.abs(chi) <= self.r
-        late = s_hi >= tcap
-        g = np.where(inside, np.where(late, np.maximum(s_lo, tcap), 2.0 * tcap - s_hi), np.inf)
+        g, inside, late = _contact_objective(chi, s_lo, s_hi, tcap, self.r)
         g_ok = np.where(inside & late, g, np.inf)
         jb = np.argmin(g_ok, axis=1)
         best_t = g_ok[np.arange(q), jb]
@@ -2081,6 +2087,22 @@ def _solve_dilated(d, v, e, r, seed_the):
 # --------------------------------------------------------------------------------------------
 
 
+def _run_blocks(fun, rows, chunk):
+    """``[(idx, fun(idx))]`` over blocks of ``chunk`` of ``rows``; the blocks of a large batch
+    run on :data:`_THREADS` threads (NumPy releases the GIL inside its array loops). Infinite
+    and NaN placeholders (invalid samples) are part of the arithmetic: no warnings."""
+
+    def run(idx):
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            return fun(idx)
+
+    blocks = [rows[i : i + chunk] for i in range(0, len(rows), chunk)]
+    if len(blocks) > 1 and _THREADS > 1:
+        with ThreadPoolExecutor(_THREADS) as pool:
+            return list(zip(blocks, pool.map(run, blocks), strict=True))
+    return [(idx, run(idx)) for idx in blocks]
+
+
 def _as_states(states):
     arr = np.asarray(states, dtype=np.float64)
     if arr.ndim not in (1, 2) or arr.shape[-1] != 6:
@@ -2129,48 +2151,28 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
     the[caught] = away[caught]
     thp[caught] = away[caught]
     live = np.nonzero(~caught)[0]
-    # Three tiers, each on the rows the previous one could not certify; blocks of a large
-    # batch run on two threads (NumPy releases the GIL inside its array loops).
+    # Three tiers, each on the rows the previous one could not certify (`_run_blocks`).
     tiers = (
         (_solve_uniform, _CHUNK, True),
         (_solve_block, _CHUNK, True),
         (_solve_full, _CHUNK_FULL, False),
     )
     for tier, chunk, certifies in tiers:
-        blocks = [live[i : i + chunk] for i in range(0, len(live), chunk)]
-        if not blocks:
+        if len(live) == 0:
             break
-
-        def run(idx, tier=tier):
-            # Infinite and NaN placeholders (invalid samples) are part of the arithmetic.
-            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-                return tier(d[idx], v[idx], e, r)
-
-        if len(blocks) > 1 and _THREADS > 1:
-            with ThreadPoolExecutor(_THREADS) as pool:
-                results = list(pool.map(run, blocks))
-        else:
-            results = [run(idx) for idx in blocks]
         todo = []
-        for idx, res in zip(blocks, results, strict=True):
+        for idx, res in _run_blocks(lambda idx, tier=tier: tier(d[idx], v[idx], e, r), live, chunk):
             value_[idx], the[idx], thp[idx], case[idx] = res[:4]
             if certifies:
                 todo.append(idx[~res[4]])
         live = np.concatenate(todo) if todo else np.zeros(0, dtype=np.int64)
     if r_now > _MIN_RADIUS:
         live = np.nonzero(~caught)[0]
-        blocks = [live[i : i + _CHUNK_DILATED] for i in range(0, len(live), _CHUNK_DILATED)]
 
         def run_dilated(idx):
-            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-                return _solve_dilated(d[idx], v[idx], e, r_now, the[idx])
+            return _solve_dilated(d[idx], v[idx], e, r_now, the[idx])
 
-        if len(blocks) > 1 and _THREADS > 1:
-            with ThreadPoolExecutor(_THREADS) as pool:
-                results = list(pool.map(run_dilated, blocks))
-        else:
-            results = [run_dilated(idx) for idx in blocks]
-        for idx, res in zip(blocks, results, strict=True):
+        for idx, res in _run_blocks(run_dilated, live, _CHUNK_DILATED):
             # A state where no evader line met the dilated region (a numerical miss; none is
             # known) keeps its point-capture solution, an upper bound of V.
             ok = np.isfinite(res[0])

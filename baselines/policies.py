@@ -54,6 +54,7 @@ __all__ = [
     "PurePursuit",
     "approach_speed_limit",
     "first_reach",
+    "limit_norm",
     "planning_params",
 ]
 
@@ -67,6 +68,13 @@ def _unit(vectors: FloatArray) -> FloatArray:
     """Row-wise unit vectors; zero rows stay zero (no direction to follow)."""
     norm = np.linalg.norm(vectors, axis=-1, keepdims=True)
     return np.divide(vectors, norm, out=np.zeros_like(vectors), where=norm > 0.0)
+
+
+def limit_norm(vectors: FloatArray, limit: float) -> FloatArray:
+    """``(..., 2)`` vectors scaled down to norm ``limit`` where longer (rounding above a speed
+    bound, an estimate or a target velocity beyond it); shorter ones unchanged."""
+    norm = np.hypot(vectors[..., 0], vectors[..., 1])
+    return vectors * np.minimum(1.0, limit / np.maximum(norm, 1e-300))[..., None]
 
 
 def _heading_vector(heading: FloatArray) -> FloatArray:
@@ -481,12 +489,6 @@ class NashPursuer:
                 memory[rows] = np.nan
             self._turned[rows] = False
 
-    def _capped(self, w: FloatArray) -> FloatArray:
-        speed = np.hypot(w[:, 0], w[:, 1])
-        return (
-            w * np.minimum(1.0, self.params.evader_max_speed / np.maximum(speed, 1e-300))[:, None]
-        )
-
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
         if self._last is None or len(self._last) != len(batch):
@@ -494,28 +496,31 @@ class NashPursuer:
         assert self._last is not None and self._course is not None and self._turned is not None
         assert self._latest is not None and self._first is not None
         p = self.params
+        governor = math.isfinite(self.governor_gain)
         if self.dt is not None:
             observed = (batch[:, 4:6] - self._last) / self.dt
             fresh = np.isfinite(observed[:, 0])
             first = fresh & ~np.isfinite(self._course[:, 0])
             gain = self.dt / (self.smoothing + self.dt)
             self._course[first] = observed[first]
-            self._first[first] = observed[first]
             upd = fresh & ~first
             self._course[upd] += gain * (observed[upd] - self._course[upd])
-            self._latest[fresh] = observed[fresh]
-            change = np.hypot(*(observed - self._first).T)
-            self._turned |= fresh & (change > self.turn_tolerance * p.evader_max_speed)
+            if governor:  # its memory: the first and the latest observed velocity, a turn
+                self._first[first] = observed[first]
+                self._latest[fresh] = observed[fresh]
+                change = np.hypot(*(observed - self._first).T)
+                self._turned |= fresh & (change > self.turn_tolerance * p.evader_max_speed)
         known = np.isfinite(self._course[:, 0])
         heading = np.zeros(len(batch))
         if np.any(~known):
             heading[~known] = np.atleast_1d(solve(batch[~known], self.plan_params).pursuer_heading)
         if np.any(known):
-            _, heading[known] = first_reach(batch[known], self._capped(self._course[known]), p)
+            w = limit_norm(self._course[known], p.evader_max_speed)
+            _, heading[known] = first_reach(batch[known], w, p)
         self._last = batch[:, 4:6].copy()
         thrust = _bang_coast_thrust(batch[:, 2:4], heading, p, self.dt)
-        governed = np.flatnonzero(self._turned & known)
-        if len(governed) and math.isfinite(self.governor_gain):
+        governed = np.flatnonzero(self._turned & known) if governor else ()
+        if len(governed):
             thrust[governed] = self._govern(batch[governed], thrust[governed], governed)
         return _out(thrust, single)
 
@@ -524,7 +529,7 @@ class NashPursuer:
         the velocity to ``w + cap · (line of sight)`` (``w``: the last observed evader velocity)."""
         assert self._latest is not None and self.dt is not None
         p = self.params
-        w = self._capped(self._latest[rows])
+        w = limit_norm(self._latest[rows], p.evader_max_speed)
         los = x[:, 4:6] - x[:, 0:2]
         distance = np.hypot(los[:, 0], los[:, 1])
         los = los / np.maximum(distance, 1e-300)[:, None]
@@ -532,9 +537,7 @@ class NashPursuer:
         closing = np.einsum("ij,ij->i", velocity - w, los)
         cap = approach_speed_limit(distance, p, self.governor_gain, self.braking)
         over = closing > cap
-        wanted = w + cap[:, None] * los
-        speed = np.hypot(wanted[:, 0], wanted[:, 1])
-        wanted *= np.minimum(1.0, p.pursuer_max_speed / np.maximum(speed, 1e-300))[:, None]
+        wanted = limit_norm(w + cap[:, None] * los, p.pursuer_max_speed)
         steer = (wanted - velocity) / (p.pursuer_max_accel * self.dt)
         norm = np.hypot(steer[:, 0], steer[:, 1])
         steer /= np.maximum(1.0, norm)[:, None]

@@ -280,12 +280,9 @@ def test_scalar_and_batch_outputs():
         solve(np.array([0, 0, 0, 0, np.nan, 1.0]), sc.params)
 
 
-@pytest.mark.parametrize("index", [0, 1, 2, 3, 5, 8])
-def test_headings_meet_at_the_capture_point(index):
-    """Full thrust along θP* then coast, and full speed along θE*, meet at capture_point at V."""
-    kind, _, seed, params = REFERENCE_SETS[index]
-    states = make_states(kind, 30, seed + 100, params)
-    sol = solve(states, params)
+def _positions_at_value(states, params, sol):
+    """The pursuer (full thrust along θP*, then coast) and the evader (full speed along θE*)
+    at t = V, and the natural length v̄P²/āP."""
     t = sol.capture_time
     pursuer = bang_coast_position(
         states, params.pursuer_max_accel, params.pursuer_max_speed, sol.pursuer_heading, t
@@ -293,14 +290,28 @@ def test_headings_meet_at_the_capture_point(index):
     evader = states[:, 4:6] + params.evader_max_speed * t[:, None] * np.stack(
         [np.cos(sol.evader_heading), np.sin(sol.evader_heading)], axis=1
     )
-    scale = params.pursuer_max_speed**2 / params.pursuer_max_accel
-    np.testing.assert_allclose(evader, sol.capture_point, atol=1e-9 * scale)
-    np.testing.assert_allclose(pursuer, sol.capture_point, atol=1e-6 * scale)
-    # The case label: 1 iff the capture comes before the cap along θP*.
+    return pursuer, evader, params.pursuer_max_speed**2 / params.pursuer_max_accel
+
+
+def _assert_case_labels(states, params, sol):
+    """The case label: 1 iff the capture comes before the cap along θP*."""
+    t = sol.capture_time
     tcap = time_to_max_speed(states[:, 2:4], sol.pursuer_heading, params)
     tol = 1e-9 * params.pursuer_max_speed / params.pursuer_max_accel
     assert np.all((sol.case == 1) <= (t <= tcap + tol))
     assert np.all((sol.case == 2) <= (t >= tcap - tol))
+
+
+@pytest.mark.parametrize("index", [0, 1, 2, 3, 5, 8])
+def test_headings_meet_at_the_capture_point(index):
+    """Full thrust along θP* then coast, and full speed along θE*, meet at capture_point at V."""
+    kind, _, seed, params = REFERENCE_SETS[index]
+    states = make_states(kind, 30, seed + 100, params)
+    sol = solve(states, params)
+    pursuer, evader, scale = _positions_at_value(states, params, sol)
+    np.testing.assert_allclose(evader, sol.capture_point, atol=1e-9 * scale)
+    np.testing.assert_allclose(pursuer, sol.capture_point, atol=1e-6 * scale)
+    _assert_case_labels(states, params, sol)
 
 
 def test_time_to_max_speed_is_eq_tptp():
@@ -529,21 +540,11 @@ def test_dilated_headings_end_at_the_radius(dilated_reference):
     (the nearest point of the region), and the evader reaches it along θE*."""
     for states, params, _ in dilated_reference:
         sol = solve(states, params)
-        t = sol.capture_time
-        pursuer = bang_coast_position(
-            states, params.pursuer_max_accel, params.pursuer_max_speed, sol.pursuer_heading, t
-        )
-        evader = states[:, 4:6] + params.evader_max_speed * t[:, None] * np.stack(
-            [np.cos(sol.evader_heading), np.sin(sol.evader_heading)], axis=1
-        )
-        scale = params.pursuer_max_speed**2 / params.pursuer_max_accel
+        pursuer, evader, scale = _positions_at_value(states, params, sol)
         np.testing.assert_allclose(evader, sol.capture_point, atol=1e-9 * scale)
         gap = np.hypot(*(pursuer - sol.capture_point).T)
         np.testing.assert_allclose(gap, params.capture_radius, atol=1e-6 * scale)
-        tcap = time_to_max_speed(states[:, 2:4], sol.pursuer_heading, params)
-        tol = 1e-9 * params.pursuer_max_speed / params.pursuer_max_accel
-        assert np.all((sol.case == 1) <= (t <= tcap + tol))
-        assert np.all((sol.case == 2) <= (t >= tcap - tol))
+        _assert_case_labels(states, params, sol)
 
 
 def test_dilated_value_of_a_disk_region_is_closed_form():

@@ -550,8 +550,8 @@ def _describe(opponent: Any, config: dict[str, Any]) -> str:
     if opponent is None:
         return str(config["opponent"])
     if isinstance(opponent, list):
-        return "[" + ", ".join(getattr(o, "name", None) or str(o) for o in opponent) + "]"
-    return getattr(opponent, "name", None) or str(opponent)
+        return "[" + ", ".join(map(policy_name, opponent)) + "]"
+    return policy_name(opponent)
 
 
 def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
