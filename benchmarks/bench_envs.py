@@ -315,7 +315,9 @@ def solver_case(n: int, quick: bool) -> Callable[[], int]:
     _require_nash()
     from baselines.nash import solve
 
-    params = GameParams()
+    # point capture, as the Nash policies and the shaping table plan (the radius-aware search is
+    # about 35x slower; benchmarks/bench_solver.py --radius times it)
+    params = GameParams(capture_radius=0.0)
     states = mixed_states(n, params, np.random.default_rng(0))
     calls = 1
 
@@ -371,7 +373,7 @@ CASES = (
     Case("MPE2 simple_tag 1v1", (1,), "env-steps/s", mpe2_case, "parallel API, continuous"),
     Case("VMAS simple_tag 1v1", (1024, 16384), "env-steps/s", vmas_case, "CPU, torch"),
     Case("NumPy kernel (ceiling)", (65536,), "env-steps/s", kernel_case, "float32, in place"),
-    Case("Nash solver", (65536,), "states/s", solver_case, "baselines.nash.solve, mixed batch"),
+    Case("Nash solver", (65536,), "states/s", solver_case, "baselines.nash.solve, mixed, r = 0"),
     Case("SB3 PPO update", (8,), "samples/s", ppo_update_case, "2048 x 8 samples x 10 epochs"),
 )
 

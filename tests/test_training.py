@@ -62,7 +62,9 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
             str(run_dir),
             "--no-progress",
             "--set",
-            *TINY,
+            *TINY[:4],
+            "--set",  # repeated: both groups apply (test_tiny_run_writes_everything checks)
+            *TINY[4:],
         ]
     )
     assert rc == 0
@@ -294,6 +296,15 @@ def test_evaluate_command(tiny_run: Path, tmp_path: Path) -> None:
     assert (out / "ratio_hist.png").stat().st_size > 0 and (
         out / "trajectories.png"
     ).stat().st_size > 0
+    # the pairs ran in two worker processes (the default); one process gives the same file
+    serial = tmp_path / "serial"
+    rc = evaluate.main(
+        ["--pairs", f"{tiny_run / 'final.zip'}:nash_open_loop", "guidance:nash_open_loop",
+         "--n-states", "4", "--max-time", "10", "--out", str(serial), "--workers", "1",
+         "--no-plots"]
+    )  # fmt: skip
+    assert rc == 0
+    assert (serial / "results.csv").read_text() == (out / "results.csv").read_text()
 
 
 def test_validation_and_evaluation_sets_differ() -> None:
@@ -400,3 +411,22 @@ def test_atomic_save_leaves_old_file_on_failure(tmp_path: Path, tiny_run: Path) 
     assert zipfile.is_zipfile(target)
     assert [p.name for p in tmp_path.iterdir()] == ["m.zip"]
     os.remove(target)
+
+
+def test_checkpoint_selection_rule() -> None:
+    def s(capture: float, mean: float) -> dict[str, float]:
+        return {"capture_rate": capture, "ratio_mean": mean}
+
+    better = train.is_better
+    assert better("pursuer", s(0.5, 9.0), None)
+    # at or above the capture target the mean decides: one missed state of 256 does not keep an
+    # early checkpoint with a worse mean
+    assert better("pursuer", s(255 / 256, 1.09), s(1.0, 1.14))
+    assert not better("pursuer", s(1.0, 1.14), s(255 / 256, 1.09))
+    # below the target, capturing more comes first, then the mean
+    assert better("pursuer", s(0.99, 1.5), s(0.98, 1.05))
+    assert better("pursuer", s(0.97, 1.5), s(0.96, 1.05))
+    assert better("pursuer", s(0.97, 1.2), s(0.97, 1.3))
+    assert not better("pursuer", s(0.97, 1.2), s(0.97, 1.2))
+    assert better("pursuer", s(1.0, 1.14), s(255 / 256, 1.09), capture_target=1.0)
+    assert better("evader", s(0.2, 1.3), s(0.1, 1.2)) and not better("evader", s(1, 1.2), s(0, 1.3))

@@ -28,8 +28,11 @@ import argparse
 import csv
 import dataclasses
 import math
+import multiprocessing
+import os
 import time
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -113,13 +116,16 @@ def evaluate_pair(
     pursuer: str,
     evader: str,
     states: npt.NDArray[np.float64],
-    values: npt.NDArray[np.float64],
+    values: npt.NDArray[np.float64] | None,
     params: GameParams,
     dt: float,
     max_time: float,
     record: int = 0,
 ) -> PairResult:
-    """Play ``pursuer`` vs ``evader`` from every state, and from the paper's two scenarios."""
+    """Play ``pursuer`` vs ``evader`` from every state, and from the paper's two scenarios.
+
+    ``values`` (``V(x0)`` of each state) is only stored with the result (None: filled in later).
+    """
     start = time.perf_counter()
     # Fresh policy objects per call: open-loop planners and guidance keep per-row state.
     result = play_batch(pursuer, evader, states, params, dt, max_time, record=record)
@@ -133,11 +139,25 @@ def evaluate_pair(
         policy_name(evader),
         params.capture_radius,
         result,
-        values,
+        np.empty(0) if values is None else values,
         max_time,
         scenarios,
         time.perf_counter() - start,
     )
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    """Worker processes for the pairs: forked where the platform allows (a spawned worker
+    re-imports torch and the solver, seconds each), spawned elsewhere; one torch thread each."""
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_one_thread)
+
+
+def _one_thread() -> None:
+    import torch
+
+    torch.set_num_threads(1)
 
 
 def _fmt(x: float, digits: int = 3) -> str:
@@ -300,7 +320,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--max-time", type=float, default=60.0)
     parser.add_argument("--out", default="runs/eval", help="output directory")
     parser.add_argument("--no-plots", action="store_true")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=min(2, os.cpu_count() or 1),
+        help="processes that play the pairs; each pair is played whole by one of them, so the "
+        "results do not depend on this (default: 2, or 1 on a 1-CPU machine)",
+    )
     args = parser.parse_args(argv)
+    if args.workers < 1:
+        raise SystemExit(f"--workers must be >= 1, got {args.workers}")
     import torch
 
     torch.set_num_threads(1)
@@ -321,20 +350,40 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    results: list[PairResult] = []
+    tasks = []
     for radius in args.capture_radius:
         params = GameParams(capture_radius=radius)
         states = evaluation_states(args.n_states, args.seed, params)
-        values = np.asarray(value(states, params))
         for j, (pursuer, evader) in enumerate(pairs):
             record = 4 if (j == 0 and not args.no_plots) else 0
-            res = evaluate_pair(
-                pursuer, evader, states, values, params, args.dt, args.max_time, record
-            )
-            results.append(res)
-            print(
-                f"  {res.pursuer} vs {res.evader} (r={radius:g}): {res.seconds:.1f} s", flush=True
-            )
+            tasks.append((pursuer, evader, states, params, args.dt, args.max_time, record))
+
+    def report(res: PairResult) -> None:
+        line = f"  {res.pursuer} vs {res.evader} (r={res.radius:g}): {res.seconds:.1f} s"
+        print(line, flush=True)
+
+    def values() -> dict[GameParams, npt.NDArray[np.float64]]:
+        """``V(x0)`` of the evaluation states at each radius (the tasks' params)."""
+        by_params: dict[GameParams, npt.NDArray[np.float64]] = {}
+        for task in tasks:
+            if task[3] not in by_params:
+                by_params[task[3]] = np.asarray(value(task[2], task[3]))
+        return by_params
+
+    results: list[PairResult] = []
+    workers = min(args.workers, len(tasks))
+    if workers == 1:
+        v = values()
+        for task in tasks:
+            results.append(evaluate_pair(*task[:3], v[task[3]], *task[3:]))
+            report(results[-1])
+    else:  # the pairs in worker processes, V(x0) here meanwhile
+        with _pool(workers) as pool:
+            futures = [pool.submit(evaluate_pair, *task[:3], None, *task[3:]) for task in tasks]
+            v = values()
+            for task, future in zip(tasks, futures, strict=True):
+                results.append(dataclasses.replace(future.result(), values=v[task[3]]))
+                report(results[-1])
     table = markdown_table(results)
     intro = (
         f"{args.n_states} states, seed {args.seed}, dt {args.dt}, max_time {args.max_time} s; "

@@ -242,7 +242,9 @@ def build_model(config: dict[str, Any], env: Any, seed: int, tb_dir: Path | None
 def validation_states(config: dict[str, Any], params: GameParams) -> npt.NDArray[np.float64]:
     ev = config["eval"]
     rng = np.random.default_rng(int(ev["seed"]))
-    distance = tuple(config["env_kwargs"].get("initial_distance", core.DEFAULT_INITIAL_DISTANCE))
+    # the evaluation's start distribution unless `eval.initial_distance` says otherwise, whatever
+    # the training envs draw from
+    distance = tuple(ev.get("initial_distance", core.DEFAULT_INITIAL_DISTANCE))
     return core.sample_initial_states(rng, params, int(ev["n_states"]), distance)
 
 
@@ -261,12 +263,34 @@ def score_games(
     }
 
 
-def is_better(role: str, new: dict[str, float], old: dict[str, float] | None) -> bool:
-    """Pursuer: higher capture rate, then lower mean ratio. Evader: higher mean ratio."""
+CAPTURE_TARGET = 0.99
+"""The validation capture rate at which a pursuer checkpoint counts as capturing (issue 6's >= 99%
+on the evaluation set); override with ``eval.capture_target``."""
+
+
+def is_better(
+    role: str,
+    new: dict[str, float],
+    old: dict[str, float] | None,
+    capture_target: float = CAPTURE_TARGET,
+) -> bool:
+    """Whether ``new`` validation scores beat ``old``.
+
+    Pursuer: a checkpoint at or above ``capture_target`` beats one below it; among those above,
+    the lower mean ``T / V`` wins; among those below, the higher capture rate, then the lower mean.
+    (Until session 5 the higher capture rate always came first: with 256 validation states one
+    state, 0.4%, that no late checkpoint captured within the 20 s limit made the rule keep an early
+    checkpoint whose mean was 0.03-0.05 worse.) Evader: the higher mean ``T / V``.
+    """
     if old is None:
         return True
     if role == "pursuer":
-        return (new["capture_rate"], -new["ratio_mean"]) > (old["capture_rate"], -old["ratio_mean"])
+
+        def key(s: dict[str, float]) -> tuple[bool, float, float]:
+            met = s["capture_rate"] >= capture_target
+            return (met, 0.0 if met else s["capture_rate"], -s["ratio_mean"])
+
+        return key(new) > key(old)
     return new["ratio_mean"] > old["ratio_mean"]
 
 
@@ -330,6 +354,7 @@ class Run:
         self.best: dict[str, float] | None = None
         self.params = final_params(config)
         self.dt = float(config["eval"].get("dt", config["env_kwargs"].get("dt", 0.01)))
+        self.capture_target = float(config["eval"].get("capture_target", CAPTURE_TARGET))
         self.val_states = validation_states(config, self.params)
         from baselines.nash import value
 
@@ -374,7 +399,7 @@ class Run:
             if new:
                 writer.writeheader()
             writer.writerow(scores)
-        if is_better(self.role, scores, self.best):
+        if is_better(self.role, scores, self.best, self.capture_target):
             self.best = scores
             save_atomic(model, self.dir / "best.zip")
         took = time.perf_counter() - start
@@ -492,7 +517,7 @@ def train_role(
             rows = list(csv.DictReader(f))
         for row in rows:
             scores = {k: float(v) for k, v in row.items()}
-            if is_better(role, scores, run.best):
+            if is_better(role, scores, run.best, run.capture_target):
                 run.best = scores
     previous = _install_signal_handlers([run])
     remaining = run.total - done
@@ -597,7 +622,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--run-dir", help="default: runs/<role>_s<seed>")
     parser.add_argument("--hyperparams", default=str(HYPERPARAMS))
     parser.add_argument(
-        "--set", nargs="*", default=[], metavar="KEY=VALUE", help="override hyperparameters"
+        "--set",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override hyperparameters (repeatable: --set a=1 b=2 --set c=3)",
     )
     parser.add_argument(
         "--resume", help="a checkpoint .zip or a run directory (its latest checkpoint)"

@@ -16,13 +16,20 @@
 #   features      GameFeatures scales (fixed input scaling, stored in the checkpoint)
 #   ppo           stable_baselines3.PPO arguments ("lin_X": learning rate decaying linearly from X to 0)
 #   eval          the validation callback: every `freq` steps, `n_states` states drawn with `seed`
-#                 (distinct from the evaluation set's seed) at the final capture radius, at `dt`
+#                 (distinct from the evaluation set's seed) at the final capture radius, at `dt`,
+#                 from the evaluation's start distribution (distance in `initial_distance`, default
+#                 [1, 10], whatever env_kwargs.initial_distance the training envs draw from);
+#                 best.zip: the pursuer checkpoint with the lowest mean T/V among those capturing
+#                 >= `capture_target` (default 0.99) of the states; the evader's highest mean T/V
 #   checkpoint    every `freq` steps an atomic ckpt_<timesteps>.zip, keeping the last `keep`
 #   self_play     --self-play only: `mix` = fraction of the envs that play the other role's frozen
 #                 latest policy; the rest play `opponent` (1.0: the frozen policy only)
 
 pe_env/Pursuer-v0:
-  opponent: [nash_open_loop, pure_evasion, straight, nash_open_loop]
+  # session 5: no "straight" (a memoryless pursuer cannot tell a random line's heading from the
+  # state) and starts at 1-5 m (the close-range states carry the mean T/V; validation still draws
+  # from the evaluation's 1-10 m): mean T/V 1.064-1.073 on three seeds, against 1.076-1.133
+  opponent: [nash_open_loop, pure_evasion, nash_open_loop]
   n_envs: 64
   n_timesteps: 2000000
   shaping: nash_table
@@ -30,6 +37,7 @@ pe_env/Pursuer-v0:
   env_kwargs:
     dt: 0.05   # training only: 5x fewer decisions per episode; the policy acts at any dt
     max_time: 20.0
+    initial_distance: [1.0, 5.0]   # training starts only; eval.initial_distance is [1, 10]
     params: {pursuer_max_accel: 1.0, pursuer_max_speed: 2.0, evader_max_speed: 0.5, capture_radius: 0.1}
   features: {position_scale: 5.0, speed_scale: 2.0}
   policy_kwargs:
