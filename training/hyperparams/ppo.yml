@@ -28,7 +28,7 @@
 pe_env/Pursuer-v0:
   # session 5: no "straight" (a memoryless pursuer cannot tell a random line's heading from the
   # state) and starts at 1-5 m (the close-range states carry the mean T/V; validation still draws
-  # from the evaluation's 1-10 m): mean T/V 1.064-1.073 on three seeds, against 1.076-1.133
+  # from the evaluation's 1-10 m): mean T/V 1.064-1.073 on four seeds (1.074-1.133 before)
   opponent: [nash_open_loop, pure_evasion, nash_open_loop]
   n_envs: 64
   n_timesteps: 2000000
