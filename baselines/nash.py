@@ -238,12 +238,24 @@ def _cap_terms(vx, vy, ux, uy):
     """
     s = vx * ux + vy * uy
     w = vx * uy - vy * ux
+    big_s, tcap = _cap_time(s, _cap_spare(vx, vy))
+    return w, big_s, tcap
+
+
+def _cap_spare(vx, vy):
+    """``max(1 - |v|², 0)`` in scaled units: the per-velocity term of eq. (tptp)."""
+    return np.maximum(1.0 - (vx * vx + vy * vy), 0.0)
+
+
+def _cap_time(s, spare):
+    """``(S, t_θ)`` of :func:`_cap_terms` from ``s = v·u`` and ``spare`` (:func:`_cap_spare`,
+    broadcastable to ``s``): callers that scan many headings per velocity compute ``spare`` once.
+    """
     # S² = 1 - w² = (1 - |v|²) + s²: both terms >= 0, no cancellation near the cap.
-    spare = np.maximum(1.0 - (vx * vx + vy * vy), 0.0)
     big_s = np.sqrt(spare + s * s)
     with np.errstate(divide="ignore", invalid="ignore"):
         tcap = np.where(s > 0.0, spare / (big_s + s), big_s - s)
-    return w, big_s, tcap
+    return big_s, tcap
 
 
 def _sat_terms(dx, dy, vx, vy, ux, uy):
@@ -691,7 +703,7 @@ class _Block:
         # Elsewhere the extra columns refine the base sampling (midpoints of its first gaps).
         extra = 0.5 * (th[:, 1 : _N_KINK + 1] + th[:, 2 : _N_KINK + 2])
         vx_c, vy_c = self.vx[self.c_row], self.vy[self.c_row]
-        spare = np.maximum(1.0 - (vx_c * vx_c + vy_c * vy_c), 0.0)
+        spare = _cap_spare(vx_c, vy_c)
         near_cap = spare < _NEAR_CAP
         if np.any(near_cap):
             ci = np.nonzero(near_cap)[0]
@@ -1719,7 +1731,7 @@ def _thrust_grid(dx, dy, vx, vy):
     n = len(dx)
     k = _N_DILATED
     step = _TWO_PI / k
-    spare = np.maximum(1.0 - (vx * vx + vy * vy), 0.0)
+    spare = _cap_spare(vx, vy)
     w = np.clip(np.sqrt(spare), 1e-4, 0.25 * step)
     psi = np.arctan2(vy, vx)
     offs = np.array([0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0])

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from baselines.nash import solve, time_to_max_speed
+from baselines.nash import _cap_spare, _cap_time, solve, time_to_max_speed
 from pe_env.params import GameParams
 from pe_env.policy import as_state_batch
 
@@ -302,11 +302,10 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
     # straight line at v̄P - |w| at least, having lost at most that time's travel.
     horizon = 2.0 * vmax / a + (dist + 2.0 * (vmax + speed) * vmax / a) / (vmax - speed)
 
-    # Eq. (tptp) as in `time_to_max_speed`, with the per-row terms hoisted out of the search
-    # (the same operations on the same numbers: the result is bit for bit that function's).
+    # Eq. (tptp) (`time_to_max_speed`) with its per-row term hoisted out of the search.
     vs = vp / vmax
-    spare = np.maximum(1.0 - (vs[:, 0] * vs[:, 0] + vs[:, 1] * vs[:, 1]), 0.0)[:, None]
     vsx, vsy = vs[:, 0:1], vs[:, 1:2]
+    spare = _cap_spare(vsx, vsy)
     unit_time = vmax / a
 
     def gap(t, rows=slice(None)):
@@ -314,11 +313,7 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
         qy = d0[rows, 1, None] + rel[rows, 1, None] * t
         heading = np.arctan2(qy, qx)
         ux, uy = np.cos(heading), np.sin(heading)
-        s = vsx[rows] * ux + vsy[rows] * uy
-        big_s = np.sqrt(spare[rows] + s * s)
-        positive = s > 0.0
-        t_cap = np.subtract(big_s, s)
-        np.divide(np.broadcast_to(spare[rows], s.shape), big_s + s, out=t_cap, where=positive)
+        _, t_cap = _cap_time(vsx[rows] * ux + vsy[rows] * uy, spare[rows])
         t_cap *= unit_time
         m = np.minimum(t, t_cap)
         return a * (m * t - 0.5 * m * m) - np.hypot(qx, qy), heading
