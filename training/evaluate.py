@@ -25,6 +25,7 @@ open-loop Nash game from the same state dashed), and with ``--cross-play`` ``cro
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
 import math
@@ -330,6 +331,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.workers < 1:
         raise SystemExit(f"--workers must be >= 1, got {args.workers}")
+    if not args.capture_radius:
+        raise SystemExit("--capture-radius needs at least one radius")
     import torch
 
     torch.set_num_threads(1)
@@ -350,40 +353,30 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    tasks = []
+    tasks = []  # evaluate_pair's arguments; V(x0) is attached afterwards, once per radius
     for radius in args.capture_radius:
         params = GameParams(capture_radius=radius)
         states = evaluation_states(args.n_states, args.seed, params)
         for j, (pursuer, evader) in enumerate(pairs):
             record = 4 if (j == 0 and not args.no_plots) else 0
-            tasks.append((pursuer, evader, states, params, args.dt, args.max_time, record))
-
-    def report(res: PairResult) -> None:
-        line = f"  {res.pursuer} vs {res.evader} (r={res.radius:g}): {res.seconds:.1f} s"
-        print(line, flush=True)
-
-    def values() -> dict[GameParams, npt.NDArray[np.float64]]:
-        """``V(x0)`` of the evaluation states at each radius (the tasks' params)."""
-        by_params: dict[GameParams, npt.NDArray[np.float64]] = {}
-        for task in tasks:
-            if task[3] not in by_params:
-                by_params[task[3]] = np.asarray(value(task[2], task[3]))
-        return by_params
-
-    results: list[PairResult] = []
+            tasks.append((pursuer, evader, states, None, params, args.dt, args.max_time, record))
     workers = min(args.workers, len(tasks))
-    if workers == 1:
-        v = values()
+    results: list[PairResult] = []
+    with contextlib.ExitStack() as stack:
+        # With workers the pairs play in other processes while V(x0) is computed here; `map` is
+        # lazy, and either way the results come back in order.
+        mapper = stack.enter_context(_pool(workers)).map if workers > 1 else map
+        played = mapper(evaluate_pair, *zip(*tasks, strict=True))
+        values = {}
         for task in tasks:
-            results.append(evaluate_pair(*task[:3], v[task[3]], *task[3:]))
-            report(results[-1])
-    else:  # the pairs in worker processes, V(x0) here meanwhile
-        with _pool(workers) as pool:
-            futures = [pool.submit(evaluate_pair, *task[:3], None, *task[3:]) for task in tasks]
-            v = values()
-            for task, future in zip(tasks, futures, strict=True):
-                results.append(dataclasses.replace(future.result(), values=v[task[3]]))
-                report(results[-1])
+            if task[4] not in values:
+                values[task[4]] = np.asarray(value(task[2], task[4]))
+        for task, res in zip(tasks, played, strict=True):
+            results.append(dataclasses.replace(res, values=values[task[4]]))
+            print(
+                f"  {res.pursuer} vs {res.evader} (r={res.radius:g}): {res.seconds:.1f} s",
+                flush=True,
+            )
     table = markdown_table(results)
     intro = (
         f"{args.n_states} states, seed {args.seed}, dt {args.dt}, max_time {args.max_time} s; "

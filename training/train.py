@@ -277,10 +277,9 @@ def is_better(
     """Whether ``new`` validation scores beat ``old``.
 
     Pursuer: a checkpoint at or above ``capture_target`` beats one below it; among those above,
-    the lower mean ``T / V`` wins; among those below, the higher capture rate, then the lower mean.
-    (Until session 5 the higher capture rate always came first: with 256 validation states one
-    state, 0.4%, that no late checkpoint captured within the 20 s limit made the rule keep an early
-    checkpoint whose mean was 0.03-0.05 worse.) Evader: the higher mean ``T / V``.
+    the lower mean ``T / V`` wins; among those below, the higher capture rate, then the lower mean
+    (so one uncaptured validation state does not keep an early checkpoint with a worse mean;
+    ``docs/training.md``). Evader: the higher mean ``T / V``.
     """
     if old is None:
         return True
