@@ -253,8 +253,8 @@ def _cap_time(s, spare):
     """
     # S² = 1 - w² = (1 - |v|²) + s²: both terms >= 0, no cancellation near the cap.
     big_s = np.sqrt(spare + s * s)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tcap = np.where(s > 0.0, spare / (big_s + s), big_s - s)
+    # big_s + s >= 2 s > 0 where it is used; the floor keeps the other entries finite.
+    tcap = np.where(s > 0.0, spare / np.maximum(big_s + s, 1e-300), big_s - s)
     return big_s, tcap
 
 

@@ -265,11 +265,19 @@ class PureEvasion(_Stateless):
 # Intercepting the evader's observed line
 # ------------------------------------------------------------------------------------------------
 
-# Samples of the first-contact search in time, and bisection steps after the first sign change.
+# Samples of the first-contact search in time; then :data:`_N_REFINE` rounds that each split the
+# bracket of the first sign change into :data:`_N_SPLIT` equal parts (``_N_SPLIT ** _N_REFINE``
+# = 2**40, the reduction of 40 bisection steps, in a quarter of the calls).
 _N_TIME = 160
 _N_GEOM = 64
-_N_BISECT = 40
-_GRID_BLOCK = 24
+_N_SPLIT = 16
+_N_REFINE = 10
+_GRID_BLOCK = 64
+_CAUGHT_RTOL = 1e-9
+# Uniform in t and geometric (relative spacing ~11%), so that a short window of contact is found
+# both far ahead and just before the end; as fractions of each row's horizon.
+_TIME_GRID = np.union1d(np.linspace(0.0, 1.0, _N_TIME + 1)[1:], np.geomspace(1e-3, 1.0, _N_GEOM))
+_STEPS = np.arange(1.0, _N_SPLIT)
 
 
 def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GameParams):
@@ -279,9 +287,10 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
     boundary in the direction θ at distance ``ā_P (m t - m²/2)``, ``m = min(t, t_θ)`` (eqs. (pt),
     (op'), (tptp); the region :func:`baselines.nash.solve` uses). The evader's point
     ``p(t) = xE + w t`` is reachable at ``t`` iff ``|p - c| <= ā_P (m t - m²/2)`` along
-    ``θ = angle(p - c)``; the first such ``t`` is found on a grid of :data:`_N_TIME` times up to a
-    bound on the answer and refined by bisection, and the trajectory that meets it is "full thrust
-    along θ until the cap, then coast".
+    ``θ = angle(p - c)``; the first such ``t`` is found on a grid of times up to a bound on the
+    answer (:data:`_TIME_GRID`), its bracket narrowed ``2**40``-fold by :data:`_N_REFINE` rounds of
+    an equal :data:`_N_SPLIT`-way split (the first sign change inside the bracket each time), and
+    the trajectory that meets it is "full thrust along θ until the cap, then coast".
 
     Args:
         states: (N, 6) raw states.
@@ -289,63 +298,75 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
         params: the game's bounds.
 
     Returns:
-        ``(time, heading)``, each (N,): seconds (0 where already within the capture radius) and
-        the thrust heading (rad).
+        ``(time, heading)``, each (N,): seconds and the thrust heading (rad); where the agents are
+        within the capture radius already (to ``1e-9`` relative), 0 and the line of sight.
     """
     a, vmax = params.pursuer_max_accel, params.pursuer_max_speed
     d0 = states[:, 4:6] - states[:, 0:2]
-    vp = states[:, 2:4]
-    rel = evader_velocity - vp
     dist = np.hypot(d0[:, 0], d0[:, 1])
-    speed = np.minimum(np.hypot(evader_velocity[:, 0], evader_velocity[:, 1]), vmax)
+    # Within the radius (to rounding: a rollout freezes a captured game at distance r to ~1e-13
+    # relative): time 0, thrust along the line of sight; the search runs on the other rows only.
+    caught = dist <= params.capture_radius * (1.0 + _CAUGHT_RTOL)
+    time = np.zeros(len(states))
+    heading = np.arctan2(d0[:, 1], d0[:, 0])
+    rows = np.flatnonzero(~caught)
+    if len(rows) == 0:
+        return time, heading
+    d0, dist = d0[rows], dist[rows]
+    w = evader_velocity[rows]
+    vp = states[rows, 2:4]
+    rel = w - vp
+    speed = np.minimum(np.hypot(w[:, 0], w[:, 1]), vmax)
     # Reaching the cap takes at most 2 v̄P / āP (from -v̄P); after that the pursuer closes on any
     # straight line at v̄P - |w| at least, having lost at most that time's travel.
     horizon = 2.0 * vmax / a + (dist + 2.0 * (vmax + speed) * vmax / a) / (vmax - speed)
 
-    # Eq. (tptp) (`time_to_max_speed`) with its per-row term hoisted out of the search.
+    # Eq. (tptp) (`time_to_max_speed`) with its per-row term hoisted out of the search; the
+    # heading's cosine and sine are the line of sight's components over its length.
     vs = vp / vmax
     vsx, vsy = vs[:, 0:1], vs[:, 1:2]
     spare = _cap_spare(vsx, vsy)
     unit_time = vmax / a
 
-    def gap(t, rows=slice(None)):
-        qx = d0[rows, 0, None] + rel[rows, 0, None] * t
-        qy = d0[rows, 1, None] + rel[rows, 1, None] * t
-        heading = np.arctan2(qy, qx)
-        ux, uy = np.cos(heading), np.sin(heading)
-        _, t_cap = _cap_time(vsx[rows] * ux + vsy[rows] * uy, spare[rows])
-        t_cap *= unit_time
+    def inside(t, sub):
+        qx = d0[sub, 0, None] + rel[sub, 0, None] * t
+        qy = d0[sub, 1, None] + rel[sub, 1, None] * t
+        norm = np.sqrt(qx * qx + qy * qy)
+        s = (vsx[sub] * qx + vsy[sub] * qy) / np.maximum(norm, 1e-300)
+        t_cap = _cap_time(s, spare[sub])[1] * unit_time
         m = np.minimum(t, t_cap)
-        return a * (m * t - 0.5 * m * m) - np.hypot(qx, qy), heading
+        return a * (m * t - 0.5 * m * m) >= norm
 
-    # Uniform in t and geometric (relative spacing ~11%), so that a short window of contact is
-    # found both far ahead and just before the end.
-    grid = np.union1d(np.linspace(0.0, 1.0, _N_TIME + 1)[1:], np.geomspace(1e-3, 1.0, _N_GEOM))
-    n = len(states)
+    n = len(rows)
+    every = np.arange(n)
     lo = np.zeros(n)
     hi = horizon.copy()
-    todo = np.arange(n)
-    for start in range(0, len(grid), _GRID_BLOCK):
-        cols = grid[max(0, start - 1) : start + _GRID_BLOCK]
-        times = horizon[todo, None] * cols
-        inside = gap(times, todo)[0] >= 0.0
-        inside[:, 0] &= start == 0  # the first column overlaps the previous block
-        first = np.argmax(inside, axis=1)
-        some = inside[np.arange(len(todo)), first]
-        rows = todo[some]
-        hi[rows] = times[some, first[some]]
-        lo[rows] = np.where(first[some] > 0, times[some, first[some] - 1], 0.0)
+    todo = every
+    for start in range(0, len(_TIME_GRID), _GRID_BLOCK):
+        times = horizon[todo, None] * _TIME_GRID[max(0, start - 1) : start + _GRID_BLOCK]
+        hit = inside(times, todo)
+        hit[:, 0] &= start == 0  # the first column overlaps the previous block
+        first = np.argmax(hit, axis=1)
+        some = hit[np.arange(len(todo)), first]
+        found = todo[some]
+        hi[found] = times[some, first[some]]
+        lo[found] = np.where(first[some] > 0, times[some, first[some] - 1], 0.0)
         todo = todo[~some]
         if len(todo) == 0:
             break
-    for _ in range(_N_BISECT):
-        mid = 0.5 * (lo + hi)
-        inside = gap(mid[:, None])[0][:, 0] >= 0.0
-        hi = np.where(inside, mid, hi)
-        lo = np.where(inside, lo, mid)
-    heading = gap(hi[:, None])[1][:, 0]
-    caught = dist <= params.capture_radius
-    return np.where(caught, 0.0, hi), heading
+    for _ in range(_N_REFINE):
+        # The bracket's interior points lo + k (hi - lo) / _N_SPLIT, k = 1 .. _N_SPLIT - 1; the
+        # new bracket is the part before the first one inside (the last part if none is).
+        width = (hi - lo) / _N_SPLIT
+        hit = inside(lo[:, None] + width[:, None] * _STEPS, every)
+        first = np.argmax(hit, axis=1)
+        outside = np.where(hit[every, first], first, _N_SPLIT - 1)
+        lo = lo + width * outside
+        hi = np.where(outside < _N_SPLIT - 1, lo + width, hi)
+    q = d0 + rel * hi[:, None]
+    time[rows] = hi
+    heading[rows] = np.arctan2(q[:, 1], q[:, 0])
+    return time, heading
 
 
 def approach_speed_limit(

@@ -270,10 +270,14 @@ def test_ppo_policy_matches_model_predict(tiny_run: Path) -> None:
     states = core.sample_initial_states(np.random.default_rng(5), PARAMS, 32)
     obs = core.observe(states).astype(np.float32)
     expected, _ = ppo.model.predict(obs, deterministic=True)
-    np.testing.assert_allclose(ppo.act(states), expected, rtol=0, atol=1e-6)
+    # the direct path to the Gaussian head's mean is the one taken, and it is predict's own
+    assert ppo._plain_mean
+    np.testing.assert_array_equal(ppo.act(states), expected.astype(np.float64))
+    ppo._plain_mean = False
+    np.testing.assert_array_equal(ppo.act(states), expected.astype(np.float64))
 
 
-def test_evaluate_command(tiny_run: Path, tmp_path: Path) -> None:
+def test_evaluate_command(tiny_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     out = tmp_path / "eval"
     rc = evaluate.main(
         ["--pairs", f"{tiny_run / 'final.zip'}:nash_open_loop", "guidance:nash_open_loop",
@@ -305,6 +309,21 @@ def test_evaluate_command(tiny_run: Path, tmp_path: Path) -> None:
     )  # fmt: skip
     assert rc == 0
     assert (serial / "results.csv").read_text() == (out / "results.csv").read_text()
+    # batches of 2 states shared by the workers: merged in order; the guidance games (row by row
+    # in NumPy) are the same to the bit as in one batch
+    monkeypatch.setattr(evaluate, "CHUNK", 2)
+    split = [tmp_path / f"split{k}" for k in (1, 2)]
+    for workers, where in zip((1, 2), split, strict=True):
+        rc = evaluate.main(
+            ["--pairs", f"{tiny_run / 'final.zip'}:nash_open_loop", "guidance:nash_open_loop",
+             "--n-states", "4", "--max-time", "10", "--out", str(where), "--workers",
+             str(workers), "--no-plots"]
+        )  # fmt: skip
+        assert rc == 0
+    assert (split[0] / "results.csv").read_text() == (split[1] / "results.csv").read_text()
+    with open(split[1] / "results.csv") as f:
+        chunked = [r for r in csv.DictReader(f) if r["pursuer"] == "guidance"]
+    assert chunked == guidance
 
 
 def test_validation_and_evaluation_sets_differ() -> None:

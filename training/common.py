@@ -21,6 +21,11 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 import torch
+from stable_baselines3.common.distributions import (
+    DiagGaussianDistribution,
+    StateDependentNoiseDistribution,
+)
+from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from pe_env import core
@@ -249,6 +254,13 @@ class PPOPolicy:
         self.name = name
         space = model.observation_space
         self._low, self._high = space.low, space.high
+        # A Gaussian (or unsquashed gSDE) head's deterministic action is its mean.
+        dist = getattr(model.policy, "action_dist", None)
+        self._plain_mean = (
+            isinstance(model.policy, ActorCriticPolicy)
+            and isinstance(dist, (DiagGaussianDistribution, StateDependentNoiseDistribution))
+            and getattr(dist, "bijector", None) is None
+        )
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
         """Memoryless: nothing to plan."""
@@ -265,7 +277,14 @@ class PPOPolicy:
         if policy.training:
             policy.set_training_mode(False)
         with torch.no_grad():
-            mean = policy._predict(torch.as_tensor(obs, dtype=torch.float32), deterministic=True)
+            obs_t = torch.as_tensor(obs, dtype=torch.float32)
+            if self._plain_mean:
+                # ``_predict``'s own computation of the mode, without building the distribution
+                # (for gSDE its covariance, a third of the call): the same tensors, bit for bit.
+                features = BasePolicy.extract_features(policy, obs_t, policy.pi_features_extractor)
+                mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
+            else:
+                mean = policy._predict(obs_t, deterministic=True)
         space = self.model.action_space
         return np.clip(mean.numpy().astype(np.float64), space.low, space.high).reshape(-1, 2)
 

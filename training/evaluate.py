@@ -1,7 +1,7 @@
 """Score pursuer/evader pairs against the Nash value: capture rate, capture times, ``T / V(x0)``.
 
 ```bash
-python -m training.evaluate                       # the shipped PPO agents vs Nash (40-73 s here)
+python -m training.evaluate                       # the shipped PPO agents vs Nash (38-50 s here)
 python -m training.evaluate --pursuers runs/pursuer_s0/best.zip guidance --evaders nash_open_loop
 python -m training.evaluate --cross-play --out docs/eval_crossplay
 ```
@@ -45,6 +45,9 @@ from pe_env.params import GameParams
 from training.common import BatchResult, make_opponent, play_batch, policy_name
 
 EVAL_SEED = 7
+# States per batch: a pair's games are played in consecutive batches of this many (the units of
+# work shared by --workers). Fixed, so that results never depend on the number of workers.
+CHUNK = 100
 PRETRAINED = Path(__file__).parent / "pretrained"
 DEFAULT_PAIRS = (
     f"{PRETRAINED / 'pursuer_ppo.zip'}:nash_open_loop",
@@ -116,25 +119,81 @@ class PairResult:
 def evaluate_pair(
     pursuer: str,
     evader: str,
-    states: npt.NDArray[np.float64],
+    states: npt.ArrayLike,
     values: npt.NDArray[np.float64] | None,
     params: GameParams,
     dt: float,
     max_time: float,
     record: int = 0,
+    chunk: int | None = None,
 ) -> PairResult:
     """Play ``pursuer`` vs ``evader`` from every state, and from the paper's two scenarios.
 
     ``values`` (``V(x0)`` of each state) is only stored with the result (None: filled in later).
+    The states are played in consecutive batches of ``chunk`` (None: :data:`CHUNK`), the units
+    that :func:`main` hands to its worker processes, so the two give the same result.
     """
+    states = np.asarray(states, dtype=np.float64).reshape(-1, 6)
+    parts = [
+        play_part(pursuer, evader, rows, params, dt, max_time, record if k == 0 else 0, k == 0)
+        for k, rows in enumerate(chunks(states, CHUNK if chunk is None else chunk))
+    ]
+    return merge_parts(pursuer, evader, params, parts, values, max_time)
+
+
+def chunks(states: npt.NDArray[np.float64], size: int) -> list[npt.NDArray[np.float64]]:
+    """The evaluation's batches: consecutive runs of ``size`` states (the last one shorter)."""
+    if size < 1:
+        raise ValueError(f"chunk size must be >= 1, got {size}")
+    return [states[i : i + size] for i in range(0, len(states), size)]
+
+
+@dataclasses.dataclass
+class Part:
+    """One batch of a pair's games (and, for the first batch, the two scenarios)."""
+
+    result: BatchResult
+    scenarios: dict[str, float]
+    seconds: float
+
+
+def play_part(
+    pursuer: str,
+    evader: str,
+    states: npt.NDArray[np.float64],
+    params: GameParams,
+    dt: float,
+    max_time: float,
+    record: int,
+    scenarios: bool,
+) -> Part:
+    """Play one batch of states (fresh policy objects: open-loop planners and guidance keep
+    per-row state), and the paper's two scenarios if ``scenarios``."""
     start = time.perf_counter()
-    # Fresh policy objects per call: open-loop planners and guidance keep per-row state.
     result = play_batch(pursuer, evader, states, params, dt, max_time, record=record)
-    scenarios = {}
-    for name, sc in SCENARIOS.items():
+    times = {}
+    for name, sc in SCENARIOS.items() if scenarios else ():
         sc_params = dataclasses.replace(sc.params, capture_radius=params.capture_radius)
         out = play_batch(pursuer, evader, sc.initial_state[None], sc_params, dt, max_time)
-        scenarios[name] = float(out.capture_time[0])
+        times[name] = float(out.capture_time[0])
+    return Part(result, times, time.perf_counter() - start)
+
+
+def merge_parts(
+    pursuer: str,
+    evader: str,
+    params: GameParams,
+    parts: Sequence[Part],
+    values: npt.NDArray[np.float64] | None,
+    max_time: float,
+) -> PairResult:
+    """One pair's result from its batches in order (scenarios and trajectories: the first's)."""
+    first = parts[0].result
+    result = BatchResult(
+        np.concatenate([p.result.initial_states for p in parts]),
+        np.concatenate([p.result.capture_time for p in parts]),
+        first.trajectories,
+    )
     return PairResult(
         policy_name(pursuer),
         policy_name(evader),
@@ -142,8 +201,8 @@ def evaluate_pair(
         result,
         np.empty(0) if values is None else values,
         max_time,
-        scenarios,
-        time.perf_counter() - start,
+        parts[0].scenarios,
+        sum(p.seconds for p in parts),
     )
 
 
@@ -325,8 +384,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--workers",
         type=int,
         default=min(2, os.cpu_count() or 1),
-        help="processes that play the pairs; each pair is played whole by one of them, so the "
-        "results do not depend on this (default: 2, or 1 on a 1-CPU machine)",
+        help="processes that play the pairs' batches of states (CHUNK = 100 games each, the same "
+        "batches for any number of workers, so the results do not depend on it; default: 2, or "
+        "1 on a 1-CPU machine)",
     )
     args = parser.parse_args(argv)
     if args.workers < 1:
@@ -353,26 +413,35 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    tasks = []  # evaluate_pair's arguments; V(x0) is attached afterwards, once per radius
+    # Every pair's states in batches of CHUNK (play_part's arguments): the units of work that
+    # the workers share, the same whatever their number, so the results do not depend on it.
+    pair_tasks = []  # (pursuer, evader, params, states, [part arguments])
     for radius in args.capture_radius:
         params = GameParams(capture_radius=radius)
         states = evaluation_states(args.n_states, args.seed, params)
         for j, (pursuer, evader) in enumerate(pairs):
             record = 4 if (j == 0 and not args.no_plots) else 0
-            tasks.append((pursuer, evader, states, None, params, args.dt, args.max_time, record))
+            parts = [
+                (pursuer, evader, rows, params, args.dt, args.max_time, record * (k == 0), k == 0)
+                for k, rows in enumerate(chunks(states, CHUNK))
+            ]
+            pair_tasks.append((pursuer, evader, params, states, parts))
+    tasks = [part for *_, parts in pair_tasks for part in parts]
     workers = min(args.workers, len(tasks))
     results: list[PairResult] = []
     with contextlib.ExitStack() as stack:
-        # With workers the pairs play in other processes while V(x0) is computed here; `map` is
-        # lazy, and either way the results come back in order.
+        # With workers the batches play in other processes while V(x0) is computed here; `map`
+        # is lazy, and either way the results come back in order.
         mapper = stack.enter_context(_pool(workers)).map if workers > 1 else map
-        played = mapper(evaluate_pair, *zip(*tasks, strict=True))
+        played = iter(mapper(play_part, *zip(*tasks, strict=True)))
         values = {}
-        for task in tasks:
-            if task[4] not in values:
-                values[task[4]] = np.asarray(value(task[2], task[4]))
-        for task, res in zip(tasks, played, strict=True):
-            results.append(dataclasses.replace(res, values=values[task[4]]))
+        for _, _, params, states, _ in pair_tasks:
+            if params not in values:
+                values[params] = np.asarray(value(states, params))
+        for pursuer, evader, params, _, parts in pair_tasks:
+            done = [next(played) for _ in parts]
+            res = merge_parts(pursuer, evader, params, done, values[params], args.max_time)
+            results.append(res)
             print(
                 f"  {res.pursuer} vs {res.evader} (r={res.radius:g}): {res.seconds:.1f} s",
                 flush=True,
