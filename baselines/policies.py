@@ -274,6 +274,7 @@ _N_SPLIT = 16
 _N_REFINE = 10
 _GRID_BLOCK = 64
 _CAUGHT_RTOL = 1e-9
+_ROW_BLOCK = 1024
 # Uniform in t and geometric (relative spacing ~11%), so that a short window of contact is found
 # both far ahead and just before the end; as fractions of each row's horizon.
 _TIME_GRID = np.union1d(np.linspace(0.0, 1.0, _N_TIME + 1)[1:], np.geomspace(1e-3, 1.0, _N_GEOM))
@@ -301,6 +302,12 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
         ``(time, heading)``, each (N,): seconds and the thrust heading (rad); where the agents are
         within the capture radius already (to ``1e-9`` relative), 0 and the line of sight.
     """
+    if len(states) > _ROW_BLOCK:  # blocks of rows that keep the temporaries in cache
+        parts = [
+            first_reach(states[i : i + _ROW_BLOCK], evader_velocity[i : i + _ROW_BLOCK], params)
+            for i in range(0, len(states), _ROW_BLOCK)
+        ]
+        return tuple(np.concatenate(column) for column in zip(*parts, strict=True))
     a, vmax = params.pursuer_max_accel, params.pursuer_max_speed
     d0 = states[:, 4:6] - states[:, 0:2]
     dist = np.hypot(d0[:, 0], d0[:, 1])

@@ -13,7 +13,9 @@ the min and max over the repeats. Rates count env-steps (one step of one game; a
 
 * pe-env: the PettingZoo ``ParallelEnv`` and the Gymnasium role env (one game each), the
   Gymnasium vector env and the stable-baselines3 ``VecEnv`` (``N`` games in one NumPy pass)
-  against the "straight" opponent and against the Nash evader re-planned every step;
+  against the "straight" opponent and against the Nash evader re-planned every step (``solve``
+  each step), and the evader's vector env against the re-planning ``"nash"`` pursuer (the
+  solver at an episode's first step, then :func:`baselines.policies.first_reach`);
 * PettingZoo MPE2 ``simple_tag`` with one pursuer and one evader (parallel API, continuous
   actions, no obstacles) and VMAS ``simple_tag`` 1v1 batched on the CPU: the peers, skipped with
   a message if not installed (``pip install -e ".[bench]"`` and then
@@ -122,16 +124,21 @@ def _batched_steps(n: int, quick: bool) -> int:
     return max(3, steps // 5) if quick else steps
 
 
-def vector_env_case(opponent: str) -> Callable[[int, bool], Callable[[], int]]:
+def vector_env_case(
+    opponent: str, role: str = "pursuer"
+) -> Callable[[int, bool], Callable[[], int]]:
     def setup(n: int, quick: bool) -> Callable[[], int]:
         if opponent.startswith("nash"):
             _require_nash()
-        env = pe_env.PursuitEvasionVectorEnv(n, "pursuer", opponent)
+        env = pe_env.PursuitEvasionVectorEnv(n, role, opponent)
         env.reset(seed=0)
         actions = _actions(np.random.default_rng(0), (n, 2), 4)
         steps = _batched_steps(n, quick)
-        if opponent.startswith("nash"):  # the solver dominates: a few steps, no warm-up
+        if opponent.startswith("nash"):  # the opponent dominates: a few steps
             steps = max(1 if quick else 2, steps // 20)
+            if role == "evader":  # the pursuer plans with `solve` at an episode's first step
+                for k in range(2):  # only, then intercepts (`first_reach`): time the latter
+                    env.step(actions[k % 4])
         else:
             _warm_up(lambda k: env.step(actions[k % 4]), quick)
 
@@ -369,6 +376,13 @@ CASES = (
         "env-steps/s",
         vector_env_case("nash"),
         "Nash evader re-planned every step",
+    ),
+    Case(
+        "pe_env VectorEnv E/nash",
+        (1024, 65536),
+        "env-steps/s",
+        vector_env_case("nash", "evader"),
+        "evader env, re-planning Nash pursuer",
     ),
     Case("MPE2 simple_tag 1v1", (1,), "env-steps/s", mpe2_case, "parallel API, continuous"),
     Case("VMAS simple_tag 1v1", (1024, 16384), "env-steps/s", vmas_case, "CPU, torch"),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from baselines.nash import solve
+from baselines.nash import solve, time_to_max_speed
 from baselines.policies import (
     NashEvader,
     NashEvaderOpenLoop,
@@ -183,6 +183,35 @@ def test_first_reach_agrees_with_the_solver_at_the_nash_heading():
     time, heading = first_reach(states, velocity, PARAMS)
     np.testing.assert_allclose(time, sol.capture_time, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(np.angle(np.exp(1j * (heading - sol.pursuer_heading))), 0, atol=1e-7)
+
+
+def test_first_reach_rows_are_independent_and_captured_rows_skip_the_search(monkeypatch):
+    """Blocks of rows give the same floats as one batch; a row inside the capture radius gets
+    time 0 and the line of sight; the others are genuine interceptions of the evader's line."""
+    from baselines import policies
+
+    states = _random_states(12, seed=8)
+    states[:2, 4:6] = states[:2, 0:2] + [[0.06, -0.05], [0.0, 0.1]]  # within r = 0.1
+    velocity = PARAMS.evader_max_speed * np.stack([np.cos(np.arange(12)), np.sin(np.arange(12))], 1)
+    whole = policies.first_reach(states, velocity, PARAMS)
+    monkeypatch.setattr(policies, "_ROW_BLOCK", 5)
+    blocks = policies.first_reach(states, velocity, PARAMS)
+    for a, b in zip(whole, blocks, strict=True):
+        np.testing.assert_array_equal(a, b)
+    time, heading = whole
+    np.testing.assert_array_equal(time[:2], 0.0)
+    np.testing.assert_allclose(heading[:2], [np.arctan2(-0.05, 0.06), np.pi / 2])
+    assert np.all(time[2:] > 0)
+    # at the returned time the evader's point lies on the boundary of the region the pursuer
+    # reaches along that heading (full thrust, then the cap), to the search's precision
+    a = PARAMS.pursuer_max_accel
+    for i in range(2, 12):
+        t, th = time[i], heading[i]
+        t_cap = min(t, time_to_max_speed(states[i, 2:4], th, PARAMS))
+        centre = states[i, 0:2] + states[i, 2:4] * t
+        reach = a * (t_cap * t - 0.5 * t_cap**2)
+        point = states[i, 4:6] + velocity[i] * t
+        assert np.hypot(*(point - centre)) == pytest.approx(reach, rel=1e-9, abs=1e-9)
 
 
 def test_nash_pursuer_mask_forgets_only_selected_rows():
