@@ -1,7 +1,7 @@
 """Score pursuer/evader pairs against the Nash value: capture rate, capture times, ``T / V(x0)``.
 
 ```bash
-python -m training.evaluate                       # the shipped PPO agents vs Nash (38-50 s here)
+python -m training.evaluate                       # the shipped PPO agents vs Nash (35-50 s here)
 python -m training.evaluate --pursuers runs/pursuer_s0/best.zip guidance --evaders nash_open_loop
 python -m training.evaluate --cross-play --out docs/eval_crossplay
 ```
@@ -134,18 +134,30 @@ def evaluate_pair(
     that :func:`main` hands to its worker processes, so the two give the same result.
     """
     states = np.asarray(states, dtype=np.float64).reshape(-1, 6)
-    parts = [
-        play_part(pursuer, evader, rows, params, dt, max_time, record if k == 0 else 0, k == 0)
-        for k, rows in enumerate(chunks(states, CHUNK if chunk is None else chunk))
-    ]
+    tasks = part_tasks(pursuer, evader, states, params, dt, max_time, record, chunk)
+    parts = [play_part(*task) for task in tasks]
     return merge_parts(pursuer, evader, params, parts, values, max_time)
 
 
-def chunks(states: npt.NDArray[np.float64], size: int) -> list[npt.NDArray[np.float64]]:
-    """The evaluation's batches: consecutive runs of ``size`` states (the last one shorter)."""
+def part_tasks(
+    pursuer: str,
+    evader: str,
+    states: npt.NDArray[np.float64],
+    params: GameParams,
+    dt: float,
+    max_time: float,
+    record: int = 0,
+    chunk: int | None = None,
+) -> list[tuple[Any, ...]]:
+    """:func:`play_part`'s arguments for each batch: consecutive runs of ``chunk`` states (None:
+    :data:`CHUNK`; the last run shorter); the first batch records and plays the scenarios."""
+    size = CHUNK if chunk is None else chunk
     if size < 1:
         raise ValueError(f"chunk size must be >= 1, got {size}")
-    return [states[i : i + size] for i in range(0, len(states), size)]
+    return [
+        (pursuer, evader, states[i : i + size], params, dt, max_time, record * (i == 0), i == 0)
+        for i in range(0, len(states), size)
+    ]
 
 
 @dataclasses.dataclass
@@ -421,10 +433,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         states = evaluation_states(args.n_states, args.seed, params)
         for j, (pursuer, evader) in enumerate(pairs):
             record = 4 if (j == 0 and not args.no_plots) else 0
-            parts = [
-                (pursuer, evader, rows, params, args.dt, args.max_time, record * (k == 0), k == 0)
-                for k, rows in enumerate(chunks(states, CHUNK))
-            ]
+            parts = part_tasks(pursuer, evader, states, params, args.dt, args.max_time, record)
             pair_tasks.append((pursuer, evader, params, states, parts))
     tasks = [part for *_, parts in pair_tasks for part in parts]
     workers = min(args.workers, len(tasks))
