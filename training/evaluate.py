@@ -116,103 +116,78 @@ class PairResult:
         }
 
 
-def evaluate_pair(
-    pursuer: str,
-    evader: str,
-    states: npt.ArrayLike,
-    values: npt.NDArray[np.float64] | None,
-    params: GameParams,
-    dt: float,
-    max_time: float,
-    record: int = 0,
-    chunk: int | None = None,
-) -> PairResult:
-    """Play ``pursuer`` vs ``evader`` from every state, and from the paper's two scenarios.
+@dataclasses.dataclass(frozen=True)
+class Batch:
+    """One batch of a pair's games: the unit of work of :func:`main`'s worker processes."""
 
-    ``values`` (``V(x0)`` of each state) is only stored with the result (None: filled in later).
-    The states are played in consecutive batches of ``chunk`` (None: :data:`CHUNK`), the units
-    that :func:`main` hands to its worker processes, so the two give the same result.
-    """
-    states = np.asarray(states, dtype=np.float64).reshape(-1, 6)
-    tasks = part_tasks(pursuer, evader, states, params, dt, max_time, record, chunk)
-    parts = [play_part(*task) for task in tasks]
-    return merge_parts(pursuer, evader, params, parts, values, max_time)
+    pursuer: str
+    evader: str
+    states: npt.NDArray[np.float64]
+    params: GameParams
+    dt: float
+    max_time: float
+    record: int  # games whose states are kept
+    scenarios: bool  # also play the paper's two scenarios
 
-
-def part_tasks(
-    pursuer: str,
-    evader: str,
-    states: npt.NDArray[np.float64],
-    params: GameParams,
-    dt: float,
-    max_time: float,
-    record: int = 0,
-    chunk: int | None = None,
-) -> list[tuple[Any, ...]]:
-    """:func:`play_part`'s arguments for each batch: consecutive runs of ``chunk`` states (None:
-    :data:`CHUNK`; the last run shorter); the first batch records and plays the scenarios."""
-    size = CHUNK if chunk is None else chunk
-    if size < 1:
-        raise ValueError(f"chunk size must be >= 1, got {size}")
-    return [
-        (pursuer, evader, states[i : i + size], params, dt, max_time, record * (i == 0), i == 0)
-        for i in range(0, len(states), size)
-    ]
+    def play(self) -> Part:
+        """Play the batch (fresh policy objects: open-loop planners and guidance keep per-row
+        state), and the scenarios if asked."""
+        start = time.perf_counter()
+        args = (self.pursuer, self.evader)
+        result = play_batch(*args, self.states, self.params, self.dt, self.max_time, self.record)
+        times = {}
+        for name, sc in SCENARIOS.items() if self.scenarios else ():
+            sc_params = dataclasses.replace(sc.params, capture_radius=self.params.capture_radius)
+            out = play_batch(*args, sc.initial_state[None], sc_params, self.dt, self.max_time)
+            times[name] = float(out.capture_time[0])
+        return Part(result, times, time.perf_counter() - start)
 
 
 @dataclasses.dataclass
 class Part:
-    """One batch of a pair's games (and, for the first batch, the two scenarios)."""
+    """A played :class:`Batch` (the scenarios' capture times: the first batch's only)."""
 
     result: BatchResult
     scenarios: dict[str, float]
     seconds: float
 
 
-def play_part(
+def batches(
     pursuer: str,
     evader: str,
     states: npt.NDArray[np.float64],
     params: GameParams,
     dt: float,
     max_time: float,
-    record: int,
-    scenarios: bool,
-) -> Part:
-    """Play one batch of states (fresh policy objects: open-loop planners and guidance keep
-    per-row state), and the paper's two scenarios if ``scenarios``."""
-    start = time.perf_counter()
-    result = play_batch(pursuer, evader, states, params, dt, max_time, record=record)
-    times = {}
-    for name, sc in SCENARIOS.items() if scenarios else ():
-        sc_params = dataclasses.replace(sc.params, capture_radius=params.capture_radius)
-        out = play_batch(pursuer, evader, sc.initial_state[None], sc_params, dt, max_time)
-        times[name] = float(out.capture_time[0])
-    return Part(result, times, time.perf_counter() - start)
+    record: int = 0,
+) -> list[Batch]:
+    """A pair's games in consecutive batches of :data:`CHUNK` states (the last one shorter); the
+    first batch records and plays the scenarios."""
+    return [
+        Batch(
+            pursuer, evader, states[i : i + CHUNK], params, dt, max_time, record * (i == 0), i == 0
+        )
+        for i in range(0, len(states), CHUNK)
+    ]
 
 
 def merge_parts(
-    pursuer: str,
-    evader: str,
-    params: GameParams,
-    parts: Sequence[Part],
-    values: npt.NDArray[np.float64] | None,
-    max_time: float,
+    pair: Sequence[Batch], parts: Sequence[Part], values: npt.NDArray[np.float64]
 ) -> PairResult:
-    """One pair's result from its batches in order (scenarios and trajectories: the first's)."""
-    first = parts[0].result
+    """One pair's result from its batches and what they gave, in order."""
+    first = pair[0]
     result = BatchResult(
         np.concatenate([p.result.initial_states for p in parts]),
         np.concatenate([p.result.capture_time for p in parts]),
-        first.trajectories,
+        parts[0].result.trajectories,
     )
     return PairResult(
-        policy_name(pursuer),
-        policy_name(evader),
-        params.capture_radius,
+        policy_name(first.pursuer),
+        policy_name(first.evader),
+        first.params.capture_radius,
         result,
-        np.empty(0) if values is None else values,
-        max_time,
+        values,
+        first.max_time,
         parts[0].scenarios,
         sum(p.seconds for p in parts),
     )
@@ -425,31 +400,29 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    # Every pair's states in batches of CHUNK (play_part's arguments): the units of work that
-    # the workers share, the same whatever their number, so the results do not depend on it.
-    pair_tasks = []  # (pursuer, evader, params, states, [part arguments])
+    # Every pair's states in batches of CHUNK: the units of work that the workers share, the
+    # same whatever their number, so the results do not depend on it.
+    pair_batches = []
+    radius_states = {}
     for radius in args.capture_radius:
         params = GameParams(capture_radius=radius)
-        states = evaluation_states(args.n_states, args.seed, params)
+        states = radius_states[params] = evaluation_states(args.n_states, args.seed, params)
         for j, (pursuer, evader) in enumerate(pairs):
             record = 4 if (j == 0 and not args.no_plots) else 0
-            parts = part_tasks(pursuer, evader, states, params, args.dt, args.max_time, record)
-            pair_tasks.append((pursuer, evader, params, states, parts))
-    tasks = [part for *_, parts in pair_tasks for part in parts]
+            pair_batches.append(
+                batches(pursuer, evader, states, params, args.dt, args.max_time, record)
+            )
+    tasks = [batch for pair in pair_batches for batch in pair]
     workers = min(args.workers, len(tasks))
     results: list[PairResult] = []
     with contextlib.ExitStack() as stack:
         # With workers the batches play in other processes while V(x0) is computed here; `map`
         # is lazy, and either way the results come back in order.
         mapper = stack.enter_context(_pool(workers)).map if workers > 1 else map
-        played = iter(mapper(play_part, *zip(*tasks, strict=True)))
-        values = {}
-        for _, _, params, states, _ in pair_tasks:
-            if params not in values:
-                values[params] = np.asarray(value(states, params))
-        for pursuer, evader, params, _, parts in pair_tasks:
-            done = [next(played) for _ in parts]
-            res = merge_parts(pursuer, evader, params, done, values[params], args.max_time)
+        played = iter(mapper(Batch.play, tasks))
+        values = {params: np.asarray(value(x0, params)) for params, x0 in radius_states.items()}
+        for pair in pair_batches:
+            res = merge_parts(pair, [next(played) for _ in pair], values[pair[0].params])
             results.append(res)
             print(
                 f"  {res.pursuer} vs {res.evader} (r={res.radius:g}): {res.seconds:.1f} s",
