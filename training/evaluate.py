@@ -1,7 +1,7 @@
 """Score pursuer/evader pairs against the Nash value: capture rate, capture times, ``T / V(x0)``.
 
 ```bash
-python -m training.evaluate                       # the shipped PPO agents vs Nash (35-50 s here)
+python -m training.evaluate                       # the shipped PPO agents vs Nash (31-50 s here)
 python -m training.evaluate --pursuers runs/pursuer_s0/best.zip guidance --evaders nash_open_loop
 python -m training.evaluate --cross-play --out docs/eval_crossplay
 ```
