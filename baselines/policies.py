@@ -265,20 +265,28 @@ class PureEvasion(_Stateless):
 # Intercepting the evader's observed line
 # ------------------------------------------------------------------------------------------------
 
-# Samples of the first-contact search in time; then :data:`_N_REFINE` rounds that each split the
-# bracket of the first sign change into :data:`_N_SPLIT` equal parts (``_N_SPLIT ** _N_REFINE``
-# = 2**40, the reduction of 40 bisection steps, in a quarter of the calls).
+# The first-contact search: a grid of times (fractions of each row's horizon), then the root in
+# the first bracket. Below :data:`_FEW_ROWS` rows (a call's cost then mostly its overhead): the
+# grid in blocks of :data:`_FEW_BLOCK` from t = 0, ``_N_SPLIT ** 10 = 2**40``-fold narrowing by
+# ten equal :data:`_N_SPLIT`-way splits. From :data:`_FEW_ROWS` rows: the grid in windows of
+# :data:`_GRID_BLOCK` from a rigorous lower bound (:data:`_N_LOWER` rounds, the grid point before
+# it with a relative margin :data:`_LOWER_MARGIN`), then safeguarded Newton to :data:`_XTOL`
+# (:data:`_N_NEWTON` steps, then the splits).
 _N_TIME = 160
 _N_GEOM = 64
+_GRID_BLOCK = 12
+_N_LOWER = 3
+_LOWER_MARGIN = 1e-9
+_XTOL = 1e-15
+_N_NEWTON = 6
 _N_SPLIT = 16
-_N_REFINE = 10
-_GRID_BLOCK = 64
+_FEW_ROWS = 512
+_FEW_BLOCK = 64
 _CAUGHT_RTOL = 1e-9
 _ROW_BLOCK = 1024
 # Uniform in t and geometric (relative spacing ~11%), so that a short window of contact is found
 # both far ahead and just before the end; as fractions of each row's horizon.
 _TIME_GRID = np.union1d(np.linspace(0.0, 1.0, _N_TIME + 1)[1:], np.geomspace(1e-3, 1.0, _N_GEOM))
-_STEPS = np.arange(1.0, _N_SPLIT)
 
 
 def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GameParams):
@@ -289,9 +297,15 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
     (op'), (tptp); the region :func:`baselines.nash.solve` uses). The evader's point
     ``p(t) = xE + w t`` is reachable at ``t`` iff ``|p - c| <= ā_P (m t - m²/2)`` along
     ``θ = angle(p - c)``; the first such ``t`` is found on a grid of times up to a bound on the
-    answer (:data:`_TIME_GRID`), its bracket narrowed ``2**40``-fold by :data:`_N_REFINE` rounds of
-    an equal :data:`_N_SPLIT`-way split (the first sign change inside the bracket each time), and
-    the trajectory that meets it is "full thrust along θ until the cap, then coast".
+    answer (:data:`_TIME_GRID`), then the root of the gap ``āP (m t - m²/2) - |p - c|`` in the
+    first bracket; the trajectory that meets it is "full thrust along θ until the cap, then
+    coast". Batches of :data:`_FEW_ROWS` rows or more skip the grid points before a rigorous lower
+    bound on the answer (:func:`_no_contact_before`: the bracket is the one a scan of the whole
+    grid finds) and refine by Newton's method (:func:`_newton_root`): ~22 gap evaluations per row
+    instead of ~250, ~2 µs per row; smaller batches, where each NumPy call costs mostly its
+    overhead, scan from t = 0 in wider blocks and narrow the bracket by equal splits
+    (:func:`_split_root`). The two agree to ~1e-13 relative; within each, a row's floats do not
+    depend on the other rows.
 
     Args:
         states: (N, 6) raw states.
@@ -302,12 +316,6 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
         ``(time, heading)``, each (N,): seconds and the thrust heading (rad); where the agents are
         within the capture radius already (to ``1e-9`` relative), 0 and the line of sight.
     """
-    if len(states) > _ROW_BLOCK:  # blocks of rows that keep the temporaries in cache
-        parts = [
-            first_reach(states[i : i + _ROW_BLOCK], evader_velocity[i : i + _ROW_BLOCK], params)
-            for i in range(0, len(states), _ROW_BLOCK)
-        ]
-        return tuple(np.concatenate(column) for column in zip(*parts, strict=True))
     a, vmax = params.pursuer_max_accel, params.pursuer_max_speed
     d0 = states[:, 4:6] - states[:, 0:2]
     dist = np.hypot(d0[:, 0], d0[:, 1])
@@ -335,23 +343,59 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
     spare = _cap_spare(vsx, vsy)
     unit_time = vmax / a
 
-    def inside(t, sub):
-        qx = d0[sub, 0, None] + rel[sub, 0, None] * t
-        qy = d0[sub, 1, None] + rel[sub, 1, None] * t
+    def gap(t, sub, slope=False):
+        """``āP (m t - m²/2) - |q|`` at times ``t`` (rows ``sub``): >= 0 where the evader's
+        point is reachable; with ``slope``, also its derivative in ``t`` (``t`` 1-D)."""
+        if slope:
+            t = t[:, None]
+        rx, ry = rel[sub, 0, None], rel[sub, 1, None]
+        qx = d0[sub, 0, None] + rx * t
+        qy = d0[sub, 1, None] + ry * t
         norm = np.sqrt(qx * qx + qy * qy)
-        s = (vsx[sub] * qx + vsy[sub] * qy) / np.maximum(norm, 1e-300)
-        t_cap = _cap_time(s, spare[sub])[1] * unit_time
+        vx, vy = vsx[sub], vsy[sub]
+        s = (vx * qx + vy * qy) / np.maximum(norm, 1e-300)
+        big_s, t_cap = _cap_time(s, spare[sub])
+        t_cap *= unit_time
         m = np.minimum(t, t_cap)
-        return a * (m * t - 0.5 * m * m) >= norm
+        g = a * (m * t - 0.5 * m * m) - norm
+        if not slope:
+            return g
+        # d|q|/dt = q·rel / |q|; on the cap branch t_θ moves with the direction of q:
+        # ds/dt = (v·rel - s q·rel/|q|) / |q|, dt_θ/dt = (s/S - 1) ds/dt (eq. (tptp)).
+        inv = 1.0 / np.maximum(norm, 1e-300)
+        along = (qx * rx + qy * ry) * inv
+        ds = (vx * rx + vy * ry - s * along) * inv
+        dcap = unit_time * (s / np.maximum(big_s, 1e-300) - 1.0) * ds
+        capped = t_cap < t
+        dg = np.where(capped, a * m + a * (t - m) * dcap, a * t) - along
+        return g[:, 0], dg[:, 0]
 
-    n = len(rows)
-    every = np.arange(n)
-    lo = np.zeros(n)
-    hi = horizon.copy()
-    todo = every
-    for start in range(0, len(_TIME_GRID), _GRID_BLOCK):
-        times = horizon[todo, None] * _TIME_GRID[max(0, start - 1) : start + _GRID_BLOCK]
-        hit = inside(times, todo)
+    if len(rows) < _FEW_ROWS:  # a call's cost is then mostly its overhead
+        lo, hi = _scan_from_zero(gap, horizon)
+        hi = _split_root(gap, np.arange(len(rows)), lo, hi, _N_SPLIT)
+    else:  # from the grid point before a rigorous lower bound on the answer
+        bound = _no_contact_before(d0, dist, rel, vp, a, vmax)
+        start = np.searchsorted(_TIME_GRID, bound * (1.0 - _LOWER_MARGIN) / horizon) - 1
+        lo, hi, g_lo, g_hi = _scan_windows(gap, horizon, np.maximum(start, 0))
+        live = np.flatnonzero(g_hi > 0.0)  # (lo, hi] holds the root; g_hi = 0: hi is one
+        fresh = np.flatnonzero(np.isnan(g_lo))
+        g_lo[fresh] = gap(lo[fresh, None], fresh)[:, 0]
+        hi[live] = _newton_root(gap, live, lo[live], hi[live], g_lo[live], g_hi[live])
+    q = d0 + rel * hi[:, None]
+    time[rows] = hi
+    heading[rows] = np.arctan2(q[:, 1], q[:, 0])
+    return time, heading
+
+
+def _scan_from_zero(gap, horizon):
+    """The first bracket ``(lo, hi]`` of a sign change of ``gap >= 0`` on ``horizon *
+    _TIME_GRID``, scanned from t = 0 in blocks of :data:`_FEW_BLOCK` points."""
+    n = len(horizon)
+    lo, hi = np.zeros(n), horizon.copy()
+    todo = np.arange(n)
+    for start in range(0, len(_TIME_GRID), _FEW_BLOCK):
+        times = horizon[todo, None] * _TIME_GRID[max(0, start - 1) : start + _FEW_BLOCK]
+        hit = gap(times, todo) >= 0.0
         hit[:, 0] &= start == 0  # the first column overlaps the previous block
         first = np.argmax(hit, axis=1)
         some = hit[np.arange(len(todo)), first]
@@ -361,19 +405,125 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
         todo = todo[~some]
         if len(todo) == 0:
             break
-    for _ in range(_N_REFINE):
-        # The bracket's interior points lo + k (hi - lo) / _N_SPLIT, k = 1 .. _N_SPLIT - 1; the
-        # new bracket is the part before the first one inside (the last part if none is).
-        width = (hi - lo) / _N_SPLIT
-        hit = inside(lo[:, None] + width[:, None] * _STEPS, every)
-        first = np.argmax(hit, axis=1)
-        outside = np.where(hit[every, first], first, _N_SPLIT - 1)
+    return lo, hi
+
+
+def _scan_windows(gap, horizon, start):
+    """:func:`_scan_from_zero` from grid point ``start`` (per row) in windows of
+    :data:`_GRID_BLOCK` points, in blocks of :data:`_ROW_BLOCK` rows (that keep the temporaries in
+    cache); also the gap at the bracket's ends (NaN at ``lo`` where it was not evaluated)."""
+    n = len(horizon)
+    lo, hi = np.zeros(n), horizon.copy()
+    g_lo, g_hi = np.full(n, np.nan), np.zeros(n)
+    window = np.arange(_GRID_BLOCK)
+    last = len(_TIME_GRID) - 1
+    for block in range(0, n, _ROW_BLOCK):
+        todo = np.arange(block, min(n, block + _ROW_BLOCK))
+        k = start[todo]
+        while len(todo):
+            index = np.minimum(k[:, None] + window, last)
+            times = horizon[todo, None] * _TIME_GRID[index]
+            g = gap(times, todo)
+            hit = g >= 0.0
+            first = np.argmax(hit, axis=1)
+            some = hit[np.arange(len(todo)), first]
+            found, col = todo[some], first[some]
+            at = index[some, col]
+            hi[found] = times[some, col]
+            g_hi[found] = g[some, col]
+            lo[found] = np.where(at > 0, horizon[found] * _TIME_GRID[at - 1], 0.0)
+            g_lo[found] = np.where(col > 0, g[some, col - 1], np.nan)
+            k = k + _GRID_BLOCK
+            left = ~some & (k <= last)
+            todo, k = todo[left], k[left]
+    return lo, hi, g_lo, g_hi
+
+
+def _no_contact_before(d0, dist, rel, vp, a, vmax):
+    """A time before which the evader's point is nowhere in the pursuer's region.
+
+    The region's radius is at most ``R(t) = āP (M t - M²/2)``, ``M = min(t, t_max)``, with
+    ``t_max = (v̄P + |vP|) / āP`` the longest time to the cap over all headings (eq. (tptp));
+    the evader's distance from ``c(t)`` falls at most at ``|rel|``: ``|q(t)| >= |q(t_k)| -
+    |rel| (t - t_k)``. So there is no contact before the root of ``R(t) + |rel| (t - t_k) =
+    |q(t_k)|`` (increasing in t): the next ``t_k``, :data:`_N_LOWER` times from ``t_0 = 0``.
+    """
+    closing = np.hypot(rel[:, 0], rel[:, 1])
+    t_max = (vmax + np.hypot(vp[:, 0], vp[:, 1])) / a
+    t_lo = np.zeros(len(dist))
+    miss = dist
+    for _ in range(_N_LOWER):
+        reach = miss + closing * t_lo
+        early = 2.0 * reach / (closing + np.sqrt(closing * closing + 2.0 * a * reach))
+        late = (reach + 0.5 * a * t_max * t_max) / (a * t_max + closing)
+        t_lo = np.maximum(t_lo, np.where(early <= t_max, early, late))
+        qx, qy = d0[:, 0] + rel[:, 0] * t_lo, d0[:, 1] + rel[:, 1] * t_lo
+        miss = np.sqrt(qx * qx + qy * qy)
+    return t_lo
+
+
+def _newton_root(gap, rows, lo, hi, f_lo, f_hi):
+    """The root of ``gap(t, rows)`` in ``(lo, hi]`` (``f_lo < 0 <= f_hi``, its values there),
+    to ``_XTOL (1 + t)``, by Newton's method from the secant point (about three evaluations).
+
+    A step that leaves the bracket, or is not half the size of the one before, is replaced by the
+    Illinois secant of the bracket; a step onto an end (a root there, to within the tolerance)
+    moves half a tolerance inside it. The gap is steep where the evader's line passes close to
+    ``c(t)`` (the region's radius changes fast with the direction of q: the coasting pursuer's
+    own contact) and has a near-kink for a pursuer just under its cap (``t_θ`` at the side
+    direction); the rows still open after :data:`_N_NEWTON` steps (0.7-3.7% of closed-loop states)
+    finish by :func:`_split_root`.
+    """
+    out = hi.copy()
+    live = np.arange(len(rows))
+    x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+    last = hi - lo  # the size of the previous step
+    side = np.zeros(len(rows))
+    for _ in range(_N_NEWTON):
+        if len(live) == 0:
+            return out
+        g, dg = gap(x, rows[live], slope=True)
+        reached = g >= 0.0
+        # Illinois: an end kept twice in a row has its value halved for the secant.
+        f_lo = np.where(reached, np.where(side > 0, 0.5 * f_lo, f_lo), g)
+        f_hi = np.where(reached, g, np.where(side < 0, 0.5 * f_hi, f_hi))
+        side = np.where(reached, 1.0, -1.0)
+        hi, lo = np.where(reached, x, hi), np.where(reached, lo, x)
+        tol = _XTOL * (1.0 + np.abs(x))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = x - g / dg
+        # A step onto an end (to within the tolerance: a root at the end) moves half a
+        # tolerance inside it, so that the bracket closes at once.
+        step = np.where((step >= hi) & (step < hi + 0.5 * tol), hi - 0.5 * tol, step)
+        step = np.where((step <= lo) & (step > lo - 0.5 * tol), lo + 0.5 * tol, step)
+        newton = (step > lo) & (step < hi) & (np.abs(step - x) < 0.5 * last)
+        secant = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        secant = np.where((secant > lo) & (secant < hi), secant, 0.5 * (lo + hi))
+        step = np.where(newton, step, secant)
+        last = np.abs(step - x)
+        done = (g == 0.0) | (last <= tol) | (hi - lo <= tol)
+        out[live] = np.where(g == 0.0, x, np.where(done, np.clip(step, lo, hi), hi))
+        keep = ~done
+        live, x, last, side = live[keep], step[keep], last[keep], side[keep]
+        lo, hi, f_lo, f_hi = lo[keep], hi[keep], f_lo[keep], f_hi[keep]
+    if len(live):
+        out[live] = _split_root(gap, rows[live], lo, hi, _N_SPLIT)
+    return out
+
+
+def _split_root(gap, rows, lo, hi, parts):
+    """The first sign change of ``gap(t, rows) >= 0`` in ``(lo, hi]`` (``gap(lo) < 0 <=
+    gap(hi)``): the bracket narrowed ``2**40``-fold by splits into ``parts`` equal parts (the
+    first part whose right end is inside each time); returns its right ends."""
+    steps = np.arange(1.0, parts)
+    for _ in range(math.ceil(40 / math.log2(parts))):
+        width = (hi - lo) / parts
+        inside = gap(lo[:, None] + width[:, None] * steps, rows) >= 0.0
+        first = np.argmax(inside, axis=1)
+        outside = np.where(inside[np.arange(len(rows)), first], first, parts - 1)
         lo = lo + width * outside
-        hi = np.where(outside < _N_SPLIT - 1, lo + width, hi)
-    q = d0 + rel * hi[:, None]
-    time[rows] = hi
-    heading[rows] = np.arctan2(q[:, 1], q[:, 0])
-    return time, heading
+        hi = np.where(outside < parts - 1, lo + width, hi)
+    return hi
 
 
 def approach_speed_limit(

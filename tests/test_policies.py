@@ -185,11 +185,13 @@ def test_first_reach_agrees_with_the_solver_at_the_nash_heading():
     np.testing.assert_allclose(np.angle(np.exp(1j * (heading - sol.pursuer_heading))), 0, atol=1e-7)
 
 
-def test_first_reach_rows_are_independent_and_captured_rows_skip_the_search(monkeypatch):
+@pytest.mark.parametrize("few_rows", [0, 10**9], ids=["many-rows path", "few-rows path"])
+def test_first_reach_rows_are_independent_and_captured_rows_skip_the_search(monkeypatch, few_rows):
     """Blocks of rows give the same floats as one batch; a row inside the capture radius gets
     time 0 and the line of sight; the others are genuine interceptions of the evader's line."""
     from baselines import policies
 
+    monkeypatch.setattr(policies, "_FEW_ROWS", few_rows)
     states = _random_states(12, seed=8)
     states[:2, 4:6] = states[:2, 0:2] + [[0.06, -0.05], [0.0, 0.1]]  # within r = 0.1
     velocity = PARAMS.evader_max_speed * np.stack([np.cos(np.arange(12)), np.sin(np.arange(12))], 1)
@@ -316,3 +318,67 @@ def test_nash_governed_is_the_nash_pursuer_with_the_side_step_gain():
     for _ in range(4):
         np.testing.assert_array_equal(pursuer.act(x), free.act(x))
         x[:, 4:6] += params.evader_max_speed * np.array([0.6, 0.8]) * 0.01
+
+
+def _first_reach_by_full_scan(states, velocity, params, n_grid=20_000, n_bisect=60):
+    """The definition, scanned densely from t = 0 (no lower bound, no windows, no Illinois): the
+    first time on a uniform grid up to a safe horizon at which the evader's point is within the
+    pursuer's bang-coast reach along its direction from ``xP + vP t``, then bisection."""
+    a, vmax = params.pursuer_max_accel, params.pursuer_max_speed
+
+    def reachable(t):
+        c = states[:, None, 0:2] + states[:, None, 2:4] * t[..., None]
+        q = states[:, None, 4:6] + velocity[:, None, :] * t[..., None] - c
+        th = np.arctan2(q[..., 1], q[..., 0])
+        m = np.minimum(t, time_to_max_speed(states[:, None, 2:4], th, params))
+        return a * (m * t - 0.5 * m * m) >= np.hypot(q[..., 0], q[..., 1])
+
+    dist = np.hypot(*(states[:, 4:6] - states[:, 0:2]).T)
+    horizon = 2 * vmax / a + (dist + 4 * vmax * vmax / a) / (vmax - params.evader_max_speed)
+    grid = horizon[:, None] * np.linspace(0.0, 1.0, n_grid)
+    hit = reachable(grid)
+    first = np.argmax(hit, axis=1)
+    assert np.all(hit[np.arange(len(states)), first]) and np.all(first > 0)
+    lo = grid[np.arange(len(states)), first - 1]
+    hi = grid[np.arange(len(states)), first]
+    for _ in range(n_bisect):
+        mid = 0.5 * (lo + hi)
+        inside = reachable(mid[:, None])[:, 0]
+        lo, hi = np.where(inside, lo, mid), np.where(inside, mid, hi)
+    return hi
+
+
+@pytest.mark.parametrize("few_rows", [0, 10**9], ids=["many-rows path", "few-rows path"])
+def test_first_reach_equals_a_dense_scan_of_the_definition_from_time_zero(monkeypatch, few_rows):
+    """Large batches skip the times before a lower bound and refine by Newton's method, small
+    ones scan from t = 0 and refine by splits: neither may change the answer. Against a dense
+    scan of the definition from t = 0 (20000 points, bisection), on random states, pursuers on
+    and near the cap, evaders straight ahead of a capped pursuer (the contact where the evader's
+    line passes ``xP + vP t``, where the gap is steep) and slow or motionless evaders; and each
+    path's rows do not depend on the other rows."""
+    from baselines import policies
+
+    monkeypatch.setattr(policies, "_FEW_ROWS", few_rows)
+
+    rng = np.random.default_rng(11)
+    n = 60
+    vmax, e = PARAMS.pursuer_max_speed, PARAMS.evader_max_speed
+    states = np.concatenate([_random_states(n, seed=12) for _ in range(4)])
+    at_cap = states[n : 2 * n, 2:4]
+    at_cap *= vmax * rng.uniform(0.999, 1.0, (n, 1)) / np.hypot(*at_cap.T)[:, None]
+    ahead = states[2 * n : 3 * n]  # a capped pursuer flying at the evader, a small offset
+    ahead[:, 2:4] = vmax * _unit_rows(ahead[:, 4:6] + rng.normal(0, 0.05, (n, 2)))
+    angle = rng.uniform(-np.pi, np.pi, len(states))
+    speed = e * np.concatenate([np.ones(3 * n), rng.uniform(0, 1, n)])
+    speed[-5:] = 0.0
+    velocity = speed[:, None] * np.stack([np.cos(angle), np.sin(angle)], 1)
+    time, heading = policies.first_reach(states, velocity, PARAMS)
+    reference = _first_reach_by_full_scan(states, velocity, PARAMS.replace(capture_radius=0.0))
+    np.testing.assert_allclose(time, reference, rtol=1e-9, atol=1e-12)
+    odd = policies.first_reach(states[1::2], velocity[1::2], PARAMS)
+    np.testing.assert_array_equal(odd[0], time[1::2])
+    np.testing.assert_array_equal(odd[1], heading[1::2])
+
+
+def _unit_rows(v):
+    return v / np.hypot(*v.T)[:, None]
