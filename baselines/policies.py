@@ -267,11 +267,11 @@ class PureEvasion(_Stateless):
 
 # The first-contact search: a grid of times (fractions of each row's horizon), then the root in
 # the first bracket. Below :data:`_FEW_ROWS` rows (a call's cost then mostly its overhead): the
-# grid in blocks of :data:`_FEW_BLOCK` from t = 0, ``_N_SPLIT ** 10 = 2**40``-fold narrowing by
-# ten equal :data:`_N_SPLIT`-way splits. From :data:`_FEW_ROWS` rows: the grid in windows of
-# :data:`_GRID_BLOCK` from a rigorous lower bound (:data:`_N_LOWER` rounds, the grid point before
-# it with a relative margin :data:`_LOWER_MARGIN`), then safeguarded Newton to :data:`_XTOL`
-# (:data:`_N_NEWTON` steps, then the splits).
+# grid in blocks of :data:`_FEW_BLOCK` from t = 0, ``_N_SPLIT ** _N_REFINE = 2**40``-fold
+# narrowing by equal :data:`_N_SPLIT`-way splits. From :data:`_FEW_ROWS` rows: the grid in windows
+# of :data:`_GRID_BLOCK` from a rigorous lower bound (:data:`_N_LOWER` rounds, the grid point
+# before it with a relative margin :data:`_LOWER_MARGIN`), then safeguarded Newton to
+# :data:`_XTOL` (:data:`_N_NEWTON` steps, then the splits).
 _N_TIME = 160
 _N_GEOM = 64
 _GRID_BLOCK = 12
@@ -280,6 +280,7 @@ _LOWER_MARGIN = 1e-9
 _XTOL = 1e-15
 _N_NEWTON = 6
 _N_SPLIT = 16
+_N_REFINE = 10
 _FEW_ROWS = 512
 _FEW_BLOCK = 64
 _CAUGHT_RTOL = 1e-9
@@ -287,6 +288,7 @@ _ROW_BLOCK = 1024
 # Uniform in t and geometric (relative spacing ~11%), so that a short window of contact is found
 # both far ahead and just before the end; as fractions of each row's horizon.
 _TIME_GRID = np.union1d(np.linspace(0.0, 1.0, _N_TIME + 1)[1:], np.geomspace(1e-3, 1.0, _N_GEOM))
+_STEPS = np.arange(1.0, _N_SPLIT)
 
 
 def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GameParams):
@@ -371,12 +373,12 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
         return g[:, 0], dg[:, 0]
 
     if len(rows) < _FEW_ROWS:  # a call's cost is then mostly its overhead
-        lo, hi = _scan_from_zero(gap, horizon)
-        hi = _split_root(gap, np.arange(len(rows)), lo, hi, _N_SPLIT)
+        lo, hi, _, _ = _scan(gap, horizon, np.zeros(len(rows), dtype=np.intp), _FEW_BLOCK)
+        hi = _split_root(gap, np.arange(len(rows)), lo, hi)
     else:  # from the grid point before a rigorous lower bound on the answer
         bound = _no_contact_before(d0, dist, rel, vp, a, vmax)
         start = np.searchsorted(_TIME_GRID, bound * (1.0 - _LOWER_MARGIN) / horizon) - 1
-        lo, hi, g_lo, g_hi = _scan_windows(gap, horizon, np.maximum(start, 0))
+        lo, hi, g_lo, g_hi = _scan(gap, horizon, np.maximum(start, 0), _GRID_BLOCK)
         live = np.flatnonzero(g_hi > 0.0)  # (lo, hi] holds the root; g_hi = 0: hi is one
         fresh = np.flatnonzero(np.isnan(g_lo))
         g_lo[fresh] = gap(lo[fresh, None], fresh)[:, 0]
@@ -387,35 +389,15 @@ def first_reach(states: FloatArray, evader_velocity: FloatArray, params: GamePar
     return time, heading
 
 
-def _scan_from_zero(gap, horizon):
+def _scan(gap, horizon, start, width):
     """The first bracket ``(lo, hi]`` of a sign change of ``gap >= 0`` on ``horizon *
-    _TIME_GRID``, scanned from t = 0 in blocks of :data:`_FEW_BLOCK` points."""
-    n = len(horizon)
-    lo, hi = np.zeros(n), horizon.copy()
-    todo = np.arange(n)
-    for start in range(0, len(_TIME_GRID), _FEW_BLOCK):
-        times = horizon[todo, None] * _TIME_GRID[max(0, start - 1) : start + _FEW_BLOCK]
-        hit = gap(times, todo) >= 0.0
-        hit[:, 0] &= start == 0  # the first column overlaps the previous block
-        first = np.argmax(hit, axis=1)
-        some = hit[np.arange(len(todo)), first]
-        found = todo[some]
-        hi[found] = times[some, first[some]]
-        lo[found] = np.where(first[some] > 0, times[some, first[some] - 1], 0.0)
-        todo = todo[~some]
-        if len(todo) == 0:
-            break
-    return lo, hi
-
-
-def _scan_windows(gap, horizon, start):
-    """:func:`_scan_from_zero` from grid point ``start`` (per row) in windows of
-    :data:`_GRID_BLOCK` points, in blocks of :data:`_ROW_BLOCK` rows (that keep the temporaries in
-    cache); also the gap at the bracket's ends (NaN at ``lo`` where it was not evaluated)."""
+    _TIME_GRID``, scanned from grid point ``start`` (per row) in windows of ``width`` points, in
+    blocks of :data:`_ROW_BLOCK` rows (that keep the temporaries in cache); also the gap at the
+    bracket's ends (NaN at ``lo`` where it was not evaluated)."""
     n = len(horizon)
     lo, hi = np.zeros(n), horizon.copy()
     g_lo, g_hi = np.full(n, np.nan), np.zeros(n)
-    window = np.arange(_GRID_BLOCK)
+    window = np.arange(width)
     last = len(_TIME_GRID) - 1
     for block in range(0, n, _ROW_BLOCK):
         todo = np.arange(block, min(n, block + _ROW_BLOCK))
@@ -433,7 +415,7 @@ def _scan_windows(gap, horizon, start):
             g_hi[found] = g[some, col]
             lo[found] = np.where(at > 0, horizon[found] * _TIME_GRID[at - 1], 0.0)
             g_lo[found] = np.where(col > 0, g[some, col - 1], np.nan)
-            k = k + _GRID_BLOCK
+            k = k + width
             left = ~some & (k <= last)
             todo, k = todo[left], k[left]
     return lo, hi, g_lo, g_hi
@@ -507,22 +489,22 @@ def _newton_root(gap, rows, lo, hi, f_lo, f_hi):
         live, x, last, side = live[keep], step[keep], last[keep], side[keep]
         lo, hi, f_lo, f_hi = lo[keep], hi[keep], f_lo[keep], f_hi[keep]
     if len(live):
-        out[live] = _split_root(gap, rows[live], lo, hi, _N_SPLIT)
+        out[live] = _split_root(gap, rows[live], lo, hi)
     return out
 
 
-def _split_root(gap, rows, lo, hi, parts):
+def _split_root(gap, rows, lo, hi):
     """The first sign change of ``gap(t, rows) >= 0`` in ``(lo, hi]`` (``gap(lo) < 0 <=
-    gap(hi)``): the bracket narrowed ``2**40``-fold by splits into ``parts`` equal parts (the
-    first part whose right end is inside each time); returns its right ends."""
-    steps = np.arange(1.0, parts)
-    for _ in range(math.ceil(40 / math.log2(parts))):
-        width = (hi - lo) / parts
-        inside = gap(lo[:, None] + width[:, None] * steps, rows) >= 0.0
+    gap(hi)``): the bracket narrowed ``_N_SPLIT ** _N_REFINE = 2**40``-fold by equal
+    :data:`_N_SPLIT`-way splits (the first part whose right end is inside each time); returns
+    its right ends."""
+    for _ in range(_N_REFINE):
+        width = (hi - lo) / _N_SPLIT
+        inside = gap(lo[:, None] + width[:, None] * _STEPS, rows) >= 0.0
         first = np.argmax(inside, axis=1)
-        outside = np.where(inside[np.arange(len(rows)), first], first, parts - 1)
+        outside = np.where(inside[np.arange(len(rows)), first], first, _N_SPLIT - 1)
         lo = lo + width * outside
-        hi = np.where(outside < parts - 1, lo + width, hi)
+        hi = np.where(outside < _N_SPLIT - 1, lo + width, hi)
     return hi
 
 

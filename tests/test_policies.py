@@ -321,7 +321,7 @@ def test_nash_governed_is_the_nash_pursuer_with_the_side_step_gain():
 
 
 def _first_reach_by_full_scan(states, velocity, params, n_grid=20_000, n_bisect=60):
-    """The definition, scanned densely from t = 0 (no lower bound, no windows, no Illinois): the
+    """The definition, scanned densely from t = 0 (no lower bound, no windows, no Newton): the
     first time on a uniform grid up to a safe horizon at which the evader's point is within the
     pursuer's bang-coast reach along its direction from ``xP + vP t``, then bisection."""
     a, vmax = params.pursuer_max_accel, params.pursuer_max_speed
@@ -367,7 +367,7 @@ def test_first_reach_equals_a_dense_scan_of_the_definition_from_time_zero(monkey
     at_cap = states[n : 2 * n, 2:4]
     at_cap *= vmax * rng.uniform(0.999, 1.0, (n, 1)) / np.hypot(*at_cap.T)[:, None]
     ahead = states[2 * n : 3 * n]  # a capped pursuer flying at the evader, a small offset
-    ahead[:, 2:4] = vmax * _unit_rows(ahead[:, 4:6] + rng.normal(0, 0.05, (n, 2)))
+    ahead[:, 2:4] = vmax * policies._unit(ahead[:, 4:6] + rng.normal(0, 0.05, (n, 2)))
     angle = rng.uniform(-np.pi, np.pi, len(states))
     speed = e * np.concatenate([np.ones(3 * n), rng.uniform(0, 1, n)])
     speed[-5:] = 0.0
@@ -378,7 +378,3 @@ def test_first_reach_equals_a_dense_scan_of_the_definition_from_time_zero(monkey
     odd = policies.first_reach(states[1::2], velocity[1::2], PARAMS)
     np.testing.assert_array_equal(odd[0], time[1::2])
     np.testing.assert_array_equal(odd[1], heading[1::2])
-
-
-def _unit_rows(v):
-    return v / np.hypot(*v.T)[:, None]
