@@ -5,6 +5,8 @@ Usage::
     python -m baselines.closed_loop                 # everything (a few minutes on 2 cores)
     python -m baselines.closed_loop --states 100 --seed 0 --only nash-vs-nash
     python -m baselines.closed_loop --only suite --pursuers nash nash_paper
+    python -m baselines.closed_loop --only side-step --capture-radius 0.1 --max-time 40
+    python -m baselines.closed_loop --figure docs/figures/side_step.png
 
 * ``nash-vs-nash``: from the states of :func:`study_states` (half under Scenario I's bounds,
   half under Scenario II's), open-loop Nash vs open-loop Nash (``T - V(x0)``, should be within
@@ -12,6 +14,8 @@ Usage::
   against the paper's re-planned pursuer (``nash_paper``) and ours (``nash``).
 * ``suite``: capture time over V(x0) of each pursuer against every evader of
   :func:`evader_suite`, from Scenarios I and II and the random set.
+* ``side-step``: each pursuer against the side-step evader from the same states, with the
+  lowest margin of :func:`baselines.guarantee.evasion_margin` along the way.
 
 Every experiment is one :func:`pe_env.rollout.batch_rollout` per (pursuer, evader kind), all the
 states of the experiment in one batch.
@@ -28,8 +32,9 @@ import numpy as np
 import numpy.typing as npt
 
 from baselines.exploit import RANDOM_PARAMS, ScheduledEvader, random_states
+from baselines.guarantee import evasion_margin, side_step_radius
 from baselines.nash import solve
-from baselines.policies import NashEvader, NashEvaderOpenLoop
+from baselines.policies import NashEvader, NashEvaderOpenLoop, SideStepEvader
 from pe_env.params import SCENARIOS, GameParams
 from pe_env.policy import Policy, RandomPolicy
 from pe_env.rollout import batch_rollout
@@ -40,6 +45,7 @@ __all__ = [
     "SUITE",
     "evader_suite",
     "main",
+    "save_side_step_figure",
     "study_states",
     "suite_capture_times",
 ]
@@ -57,8 +63,11 @@ SUITE = (
     "Nash re-planned",
     "Nash then late turn",
     "random",
+    "side-step",
 )
-"""The evader kinds of :func:`evader_suite` (and ``LEARNED`` where the shipped agent loads)."""
+"""The evader kinds of :func:`evader_suite` (and ``LEARNED`` where the shipped agent loads).
+Below the side-step radius ``v̄E²/(2 āP)`` no pursuer of this project captures "side-step"
+(:class:`baselines.policies.SideStepEvader`; ``docs/closed_loop.md``)."""
 
 RADIUS_AWARE_NASH = "Nash re-planned, radius-aware"
 """The Nash evader re-planned with ``solve`` at the game's capture radius
@@ -117,6 +126,9 @@ def evader_suite(
     * "Nash then late turn": θE*(x0) until a fraction of V(x0), then a turn by an angle
       (:data:`_LATE_TURNS`: 90° either way at 0.6 V, 90° and 180° at 0.8 V, 135° at 0.9 V);
     * "random": actions uniform in the unit disk (seeded);
+    * "side-step": :class:`SideStepEvader`, which holds
+      :func:`baselines.guarantee.evasion_margin` (escapes every pursuer measured below the
+      side-step radius ``v̄E²/(2 āP)``);
     * :data:`LEARNED` (only where ``training/pretrained/evader_ppo.zip`` exists): the shipped PPO
       evader, deterministic.
     """
@@ -143,6 +155,7 @@ def evader_suite(
             lambda: ScheduledEvader(params, dt, turn_t, turn_h),
         ),
         "random": (1, lambda: RandomPolicy(params, seed=seed)),
+        "side-step": (1, lambda: SideStepEvader(params, dt)),
     }
     if LEARNED_EVADER.is_file():
         suite[LEARNED] = (1, _learned_evader)
@@ -250,11 +263,108 @@ def _suite_table(
             print(f"| {label} | {pursuer} | " + " | ".join(cells) + " |", flush=True)
 
 
+def _side_step_table(
+    cases: Sequence[tuple[str, GameParams, FloatArray]],
+    pursuers: Sequence[str],
+    dt: float,
+    max_time: float,
+) -> None:
+    """Each pursuer against the side-step evader: captures, and the lowest margin
+    (:func:`baselines.guarantee.evasion_margin`) along the way against ``min(F(0), floor)``,
+    ``floor = v̄E²/(2 āP) - r`` (negative at or above the side-step radius: no protection)."""
+    print(f"side-step evader; dt {dt:g}, max_time {max_time:g} s")
+    print("| states | pursuer | captured | T / V(x0) (max) | lowest margin - min(F(0), floor) |")
+    print("|---|---|---|---|---|")
+    for label, params, states in cases:
+        value = np.atleast_1d(solve(states, params.replace(capture_radius=0.0)).capture_time)
+        floor = side_step_radius(params) - params.capture_radius
+        start = np.minimum(np.atleast_1d(evasion_margin(states, params)[0]), floor)
+        for pursuer in pursuers:
+            ep = batch_rollout(params, pursuer, "side_step", states, dt, max_time, record=True)
+            assert ep.states is not None
+            path = evasion_margin(ep.states.reshape(-1, 6), params)[0].reshape(-1, len(states))
+            # Rows freeze at capture; their margin after it is that of the capture state.
+            slack = path.min(axis=0) - start
+            ratio = ep.capture_time / value
+            print(
+                f"| {label} | {pursuer} | {ep.captured.sum()}/{len(states)} | "
+                f"{_fmt(float(ratio.max()))} | {slack.min():+.4f} |",
+                flush=True,
+            )
+    print(
+        "floor = v̄E²/(2 āP) - r: "
+        + ", ".join(
+            f"{label} {side_step_radius(p) - p.capture_radius:+.4f} m" for label, p, _ in cases
+        )
+    )
+
+
+def save_side_step_figure(
+    path: str,
+    pursuer: str = "nash_governed",
+    radii: Sequence[float] = (0.1, 0.15),
+    dt: float = 0.01,
+    max_time: float = 40.0,
+) -> str:
+    """A PNG: ``pursuer`` against the side-step evader from Scenario II's x0 at each radius
+    (top: the paths; bottom: the evader's margin and the distance minus ``r`` over time, with
+    the floor ``v̄E²/(2 āP) - r`` the margin is held above when it is positive)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sc = SCENARIOS["II"]
+    fig, axes = plt.subplots(2, len(radii), figsize=(5.2 * len(radii), 8.0), squeeze=False)
+    for col, r in enumerate(radii):
+        params = sc.params.replace(capture_radius=r)
+        ep = batch_rollout(
+            params, pursuer, "side_step", sc.initial_state[None], dt, max_time, record=True
+        )
+        assert ep.states is not None
+        x = ep.states[:, 0]
+        steps = len(x) if not ep.captured[0] else math.ceil(ep.capture_time[0] / dt - 1e-9) + 1
+        x = x[:steps]
+        t = dt * np.arange(len(x))
+        ax = axes[0, col]
+        ax.plot(x[:, 0], x[:, 1], lw=0.8, label=f"pursuer ({pursuer})")
+        ax.plot(x[:, 4], x[:, 5], lw=0.8, label="side-step evader")
+        ax.plot(*x[0, 0:2], "o", color="C0")
+        ax.plot(*x[0, 4:6], "o", color="C1")
+        outcome = (
+            f"captured at {ep.capture_time[0]:.2f} s"
+            if ep.captured[0]
+            else f"not captured in {max_time:g} s"
+        )
+        ax.set(aspect="equal", xlabel="x (m)", ylabel="y (m)", title=f"r = {r:g}: {outcome}")
+        ax.legend(fontsize=8, loc="best")
+        margin = np.atleast_1d(evasion_margin(x, params)[0])
+        distance = np.hypot(x[:, 4] - x[:, 0], x[:, 5] - x[:, 1]) - r
+        floor = side_step_radius(params) - r
+        ax = axes[1, col]
+        ax.plot(t, distance, lw=0.8, color="0.6", label="distance − r")
+        ax.plot(t, margin, lw=1.0, color="C3", label="margin F (evasion_margin)")
+        ax.axhline(floor, color="k", ls="--", lw=0.8, label=f"v̄E²/(2āP) − r = {floor:+.3f}")
+        ax.axhline(0.0, color="k", lw=0.5)
+        ax.set(xlabel="time (s)", ylabel="m (symlog scale)")
+        ax.set_yscale("symlog", linthresh=0.01)
+        ax.legend(fontsize=8, loc="upper right")
+    fig.suptitle(
+        "Scenario II's x0: the side-step evader below and above the side-step radius "
+        f"v̄E²/(2āP) = {side_step_radius(sc.params):g} (dt {dt:g})",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m baselines.closed_loop", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("--only", choices=["nash-vs-nash", "suite"], default=None)
+    parser.add_argument("--only", choices=["nash-vs-nash", "suite", "side-step"], default=None)
     parser.add_argument("--states", type=int, default=100, help="random states (nash-vs-nash)")
     parser.add_argument("--suite-states", type=int, default=8, help="random states (suite)")
     parser.add_argument("--seed", type=int, default=0)
@@ -267,11 +377,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="store_true",
         help=f"add the {RADIUS_AWARE_NASH!r} evader to the suite table (slow)",
     )
+    parser.add_argument(
+        "--figure",
+        metavar="PATH",
+        default=None,
+        help="only write the side-step figure (save_side_step_figure) to PATH",
+    )
     args = parser.parse_args(argv)
+    if args.figure:
+        print(save_side_step_figure(args.figure, dt=args.dt))
+        return 0
     r = args.capture_radius
     if args.only in (None, "nash-vs-nash"):
         _nash_vs_nash(args.states, args.seed, r, args.dt, args.max_time)
-    if args.only in (None, "suite"):
+    if args.only in (None, "suite", "side-step"):
         cases = [
             (
                 f"Scenario {s}",
@@ -295,7 +414,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 random_states(args.suite_states, args.seed, bounds_i),
             )
         )
-        _suite_table(cases, args.pursuers, args.dt, args.max_time, args.radius_aware_nash)
+        if args.only in (None, "suite"):
+            _suite_table(cases, args.pursuers, args.dt, args.max_time, args.radius_aware_nash)
+        if args.only in (None, "side-step"):
+            _side_step_table(cases, args.pursuers, args.dt, args.max_time)
     return 0
 
 

@@ -30,7 +30,10 @@ closes by ``āP τ²/2``; the largest uncorrectable part is ``v̄E²/(2 āP)``, 
 that radius condition 2 limits ``T`` to the first zero of ``R``, ``(v̄E - sqrt(v̄E² - 2 āP r))/āP``
 (0.28 s for the default game), so the guarantee only covers the last moments of an approach; with
 point capture (``r = 0``, the paper's game) it covers nothing. The default ``GameParams()``
-(``āP = 1``, ``v̄E = 0.5``, ``r = 0.1``) lies below its side-step radius ``0.125``.
+(``āP = 1``, ``v̄E = 0.5``, ``r = 0.1``) lies below its side-step radius ``0.125``. Below it the
+evader has a reply: :func:`evasion_margin` and :func:`side_step_direction` (the side-step evader)
+keep a positive margin against every pursuer, by an argument with one gap (ties), so that the
+guarantee's set is then, as far as measured, the whole capture set.
 
 **How it relates to V.** Conditions 1-3 are the case-1 equation of the paper with the radius,
 ``|xE - xP - vP t| + v̄E t = āP t²/2 + r``, plus condition 2, so ``guaranteed_capture_time >=``
@@ -51,7 +54,13 @@ from baselines.nash import _quartic_roots
 from pe_env.params import GameParams
 from pe_env.policy import as_state_batch
 
-__all__ = ["guaranteed_capture_time", "guaranteed_thrust", "side_step_radius"]
+__all__ = [
+    "evasion_margin",
+    "guaranteed_capture_time",
+    "guaranteed_thrust",
+    "side_step_direction",
+    "side_step_radius",
+]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -140,6 +149,97 @@ def guaranteed_thrust(
     norm[tiny] = los_norm[tiny]
     thrust = np.divide(aim, norm[:, None], out=np.zeros_like(aim), where=norm[:, None] > 0.0)
     return thrust[0] if single else thrust
+
+
+# Below this pursuer speed (m/s) the margin's minimum is taken at the window's ends only.
+_STILL = 1e-10
+
+
+def evasion_margin(
+    states: npt.ArrayLike, params: GameParams
+) -> tuple[float | FloatArray, float | FloatArray]:
+    """The evader's margin ``F = min over τ in [0, v̄E/āP] of |ξ(τ)| - R(τ)``, and its horizon.
+
+    ``F <= 0`` exactly where some time-to-go ``τ <= v̄E/āP`` meets conditions 1-2 of the module
+    docstring (for ``r`` below :func:`side_step_radius`: where
+    :func:`guaranteed_capture_time` is finite, the speed cap aside), and ``F`` is at most the
+    distance minus ``r`` (``τ = 0``), so ``F > 0`` means no capture yet.
+
+    **Below the side-step radius the evader can keep** ``F >= min(F(0), v̄E²/(2 āP) - r) > 0``
+    (an argument, not yet a proof). At the window's end ``τ = v̄E/āP``, ``R = r - v̄E²/(2 āP)``,
+    so there ``|ξ| - R >= v̄E²/(2 āP) - r`` whatever the pursuer does: ``F`` can fall below that
+    only through a minimising horizon ``τ* < v̄E/āP``. At fixed ``τ``,
+    ``dξ/dt = vP - vE + τ aP``; with the evader running along ``-ξ(τ*)``
+    (:func:`side_step_direction`), ``d/dt (|ξ(τ*)| - R(τ*)) = ξ̂·vP + v̄E + τ* ξ̂·aP >= ξ̂·vP +
+    v̄E - āP τ*``, which is 0 at an interior minimum (there ``ξ̂·vP = R'(τ*) = āP τ* - v̄E``) and
+    >= 0 at ``τ* = 0`` (there ``ξ̂·vP >= -v̄E``), so by Danskin's theorem ``F`` does not fall.
+    The gap: where the minimum is attained at two horizons with different directions of ``ξ``
+    the evader can hold only one of them, and a pursuer that kept such a tie could lower ``F``
+    at up to ``v̄E (1 - cos(θ/2))`` (``θ`` the angle between them); whether one can is open.
+    Measured in the environment: ``docs/closed_loop.md``, "Below the side-step radius". The
+    speed cap only restricts the pursuer, so it plays no part.
+
+    Args:
+        states: (6,) or (N, 6) raw states, finite.
+        params: the game.
+
+    Returns:
+        ``(F, τ*)``, each a float for a (6,) state or an (N,) array (metres, seconds). The
+        minimum is taken over the window's ends and the critical points of ``|ξ(τ)| - R(τ)``:
+        squared, ``(d·v + τ|v|²)² = (āP τ - v̄E)² |d + τ v|²`` is a quartic in ``τ``, solved by
+        the solver's robust quartic routine (its spurious roots only add candidates). Where
+        ``|vP| <= 1e-10`` the ends alone (``|ξ|`` then moves by at most ``1e-10 τ``).
+    """
+    x, single = _batch(states)
+    a, e, r = params.pursuer_max_accel, params.evader_max_speed, params.capture_radius
+    d = x[:, 0:2] - x[:, 4:6]
+    v = x[:, 2:4]
+    top = e / a
+    n = len(x)
+    candidates = np.zeros((n, 6))
+    candidates[:, 1] = top
+    vv = np.einsum("ij,ij->i", v, v)
+    rows = np.flatnonzero(vv > _STILL * _STILL)
+    if len(rows):
+        dd = np.einsum("ij,ij->i", d[rows], d[rows])
+        dv = np.einsum("ij,ij->i", d[rows], v[rows])
+        w = vv[rows]
+        # (dv + τ w)² - (a τ - e)² (dd + 2 τ dv + τ² w), divided by 4 a² w.
+        scale = 4.0 * a * a * w
+        c3 = 2.0 * a * (e * w - a * dv) / scale
+        c2 = (w * w - a * a * dd + 4.0 * a * e * dv - e * e * w) / scale
+        c1 = 2.0 * (dv * w + a * e * dd - e * e * dv) / scale
+        c0 = (dv * dv - e * e * dd) / scale
+        roots = _quartic_roots(c0, c1, c2, c3, np.full(len(rows), top))
+        candidates[rows, 2:] = np.where(np.isnan(roots), 0.0, roots)
+    qx = d[:, 0, None] + candidates * v[:, 0, None]
+    qy = d[:, 1, None] + candidates * v[:, 1, None]
+    values = np.sqrt(qx * qx + qy * qy) - (r - e * candidates + 0.5 * a * candidates * candidates)
+    k = np.argmin(values, axis=1)
+    index = np.arange(n)
+    best, where = values[index, k], candidates[index, k]
+    if single:
+        return float(best[0]), float(where[0])
+    return best, where
+
+
+def side_step_direction(states: npt.ArrayLike, params: GameParams) -> FloatArray:
+    """The side-step evader's velocity direction (unit-disk action): away from the pursuer's
+    coasting position at the horizon of :func:`evasion_margin`, ``-ξ(τ*)/|ξ(τ*)|``; straight
+    away from the pursuer where ``ξ(τ*) = 0``, along +x where the agents coincide too."""
+    x, single = _batch(states)
+    _, tau = evasion_margin(x, params)
+    tau = np.atleast_1d(tau)
+    away = x[:, 4:6] - x[:, 0:2] - tau[:, None] * x[:, 2:4]  # -ξ(τ*)
+    norm = np.hypot(away[:, 0], away[:, 1])
+    los = x[:, 4:6] - x[:, 0:2]
+    los_norm = np.hypot(los[:, 0], los[:, 1])
+    tiny = norm <= 1e-12 * (1.0 + los_norm)
+    away[tiny], norm[tiny] = los[tiny], los_norm[tiny]
+    none = norm <= 0.0
+    away[none], norm[none] = (1.0, 0.0), 1.0
+    out = away / norm[:, None]
+    return out[0] if single else out
 
 
 def save_figure(path: str, params: GameParams, radii: tuple[float, ...] = (0.1, 0.15)) -> str:

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from baselines.guarantee import guaranteed_capture_time, guaranteed_thrust
+from baselines.guarantee import guaranteed_capture_time, guaranteed_thrust, side_step_direction
 from baselines.nash import _cap_spare, _cap_time, solve, time_to_max_speed
 from pe_env.params import GameParams
 from pe_env.policy import as_state_batch
@@ -55,6 +55,7 @@ __all__ = [
     "PaperNashPursuer",
     "PureEvasion",
     "PurePursuit",
+    "SideStepEvader",
     "approach_speed_limit",
     "first_reach",
     "limit_norm",
@@ -262,6 +263,25 @@ class PureEvasion(_Stateless):
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
         return _out(_unit(batch[:, 4:6] - batch[:, 0:2]), single)
+
+
+class SideStepEvader(_Stateless):
+    """Full speed away from where the pursuer would be after coasting for the horizon that
+    threatens most ("side_step"; :func:`baselines.guarantee.side_step_direction`).
+
+    It holds the margin :func:`baselines.guarantee.evasion_margin`: below the side-step radius
+    ``v̄E²/(2 āP)`` (0.125 in the default game, whose radius is 0.1) no pursuer of this project
+    captured it from any state measured, and the margin never fell below ``v̄E²/(2 āP) - r``
+    (``docs/closed_loop.md``, "Below the side-step radius"); at or above that radius it gives
+    no protection and the guarantee of :mod:`baselines.guarantee` captures it. Far from the
+    pursuer it flees the pursuer's coasting position, much like pure evasion.
+    """
+
+    role = "evader"
+
+    def act(self, states: npt.ArrayLike) -> FloatArray:
+        batch, single = as_state_batch(states)
+        return _out(side_step_direction(batch, self.params), single)
 
 
 # ------------------------------------------------------------------------------------------------

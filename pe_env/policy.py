@@ -14,6 +14,7 @@ name                  pursuer                          evader
 ``"nash_open_loop"``  ``NashPursuerOpenLoop``          ``NashEvaderOpenLoop``
 ``"pure_pursuit"``    ``PurePursuit``                  --
 ``"pure_evasion"``    --                               ``PureEvasion``
+``"side_step"``       --                               ``SideStepEvader``
 ``"guidance"``        ``InterceptGuidance``            --
 ``"nash_paper"``      ``PaperNashPursuer``             ``NashEvader``
 ====================  ===============================  ===============================
@@ -286,5 +287,6 @@ register_opponent(
 )
 register_opponent("pure_pursuit", "baselines.policies:PurePursuit", None)
 register_opponent("pure_evasion", None, "baselines.policies:PureEvasion")
+register_opponent("side_step", None, "baselines.policies:SideStepEvader")
 register_opponent("guidance", "baselines.guidance:InterceptGuidance", None)
 register_opponent("hji", "baselines.hji:HJIPursuer", "baselines.hji:HJIEvader")

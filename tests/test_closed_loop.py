@@ -9,6 +9,8 @@ from baselines.closed_loop import (
     LEARNED,
     LEARNED_EVADER,
     SUITE,
+    main,
+    save_side_step_figure,
     study_states,
     suite_capture_times,
 )
@@ -94,13 +96,17 @@ def _suite_states():
 @pytest.mark.parametrize(("label", "params", "states"), list(_suite_states()), ids=["I", "II"])
 def test_nash_pursuer_captures_every_evader_of_the_suite(label, params, states):
     """Straight lines at 16 headings, pure evasion, Nash open loop and re-planned (point
-    capture), Nash with late turns and random: the "nash" pursuer captures each of them within
-    max_time at radius 0.01 (the random sets are in docs/closed_loop.md, left out here for
-    time; so is the radius-aware re-planned Nash evader, which it does not capture, and the
-    shipped PPO evader, which escapes it at this radius in Scenario II: see the next test)."""
+    capture), Nash with late turns and random (the suite but its side-step evader): the "nash"
+    pursuer captures each of them within max_time at radius 0.01 (the random sets are in
+    docs/closed_loop.md, left out here for time; so is the radius-aware re-planned Nash evader,
+    which it does not capture, and the shipped PPO evader, which escapes it at this radius in
+    Scenario II: see the next test)."""
     params = params.replace(capture_radius=0.01)
-    times = suite_capture_times("nash", states, params, dt=DT, max_time=30.0, kinds=SUITE)
-    assert set(times) == set(SUITE)
+    # Below the side-step radius v̄E²/(2 āP) no pursuer captures the side-step evader
+    # (tests/test_guarantee.py), so it is left out here.
+    kinds = tuple(k for k in SUITE if k != "side-step")
+    times = suite_capture_times("nash", states, params, dt=DT, max_time=30.0, kinds=kinds)
+    assert set(times) == set(kinds)
     value = solve(states, params.replace(capture_radius=0.0)).capture_time
     for kind, t in times.items():
         assert np.all(np.isfinite(t)), f"{label}: no capture of {kind}: {t}"
@@ -140,3 +146,14 @@ def test_paper_pursuer_re_planned_trails_pure_evasion_without_capture():
     assert abs(np.hypot(*end[2:4]) - params.evader_max_speed) < 0.02
     ours = batch_rollout(params, "nash", "pure_evasion", sc.initial_state, DT, 9.0)
     assert ours.captured[0] and ours.capture_time[0] < 1.01 * 5.4073
+
+
+def test_side_step_command_and_figure(capsys, tmp_path):
+    """``--only side-step`` prints one row per (states, pursuer); the figure is a PNG."""
+    argv = ["--only", "side-step", "--suite-states", "1", "--max-time", "2", "--pursuers", "nash"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "| Scenario I | nash | 0/1 | inf |" in out and "floor = " in out
+    path = save_side_step_figure(str(tmp_path / "side_step.png"), max_time=2.0)
+    with open(path, "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n"

@@ -12,10 +12,19 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from baselines.closed_loop import LEARNED, LEARNED_EVADER, SUITE, suite_capture_times
-from baselines.guarantee import guaranteed_capture_time, guaranteed_thrust, side_step_radius
+from baselines.exploit import RANDOM_PARAMS, random_states
+from baselines.guarantee import (
+    evasion_margin,
+    guaranteed_capture_time,
+    guaranteed_thrust,
+    side_step_direction,
+    side_step_radius,
+)
 from baselines.nash import solve
-from baselines.policies import NashPursuer
+from baselines.policies import NashPursuer, SideStepEvader
 from pe_env import SCENARIOS, GameParams
+from pe_env.policy import make_policy
+from pe_env.rollout import batch_rollout
 
 DT = 0.01
 _EXAMPLES = int(os.environ.get("GUARANTEE_TEST_EXAMPLES", "200"))
@@ -167,6 +176,99 @@ def test_every_suite_evader_is_captured_by_the_guaranteed_time(params):
         assert np.isfinite(capture).all(), kind
         late = capture - t
         assert late.max() <= 1e-9, (kind, late.max())
+
+
+def _dense_margin(x: np.ndarray, params: GameParams, n: int = 20001) -> np.ndarray:
+    """``min |ξ(τ)| - R(τ)`` over ``n`` horizons of ``[0, v̄E/āP]``, written from the definition."""
+    a, e, r = params.pursuer_max_accel, params.evader_max_speed, params.capture_radius
+    tau = np.linspace(0.0, e / a, n)
+    gx = x[:, 0, None] - x[:, 4, None] + tau * x[:, 2, None]
+    gy = x[:, 1, None] - x[:, 5, None] + tau * x[:, 3, None]
+    return np.min(np.hypot(gx, gy) - (r - e * tau + 0.5 * a * tau * tau), axis=1)
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        GameParams(),
+        GameParams(2.0, 3.0, 1.2, 0.05),
+        SCENARIOS["I"].params.replace(capture_radius=0.2),
+    ],
+    ids=["default", "fast-evader", "I-r0.2"],
+)
+def test_evasion_margin_is_the_minimum_of_its_definition_and_dual_to_the_guarantee(params):
+    """The margin against a dense scan (it may only be lower, by the scan's own error), and
+    below the side-step radius ``F <= 0`` exactly where the guarantee (without the speed cap,
+    which the margin ignores) is finite: two independent computations of one set."""
+    rng = np.random.default_rng(7)
+    n = 3000
+    x = np.zeros((n, 6))
+    vmax = params.pursuer_max_speed
+    x[:, 2:4] = rng.uniform(-vmax, vmax, (n, 2)) / math.sqrt(2.0)
+    a, e, r = params.pursuer_max_accel, params.evader_max_speed, params.capture_radius
+    window = (e - math.sqrt(max(e * e - 2.0 * a * r, 0.0))) / a  # the guarantee's horizon
+    box = 2.0 * r + vmax * window
+    x[:, 4:6] = rng.uniform(-box, box, (n, 2))
+    margin, tau = evasion_margin(x, params)
+    dense = _dense_margin(x, params)
+    assert np.all(margin <= dense + 1e-12)
+    # The scan's own error: the margin is Lipschitz in τ with constant |vP| + 2 v̄E.
+    step = e / a / 20000
+    lipschitz = np.hypot(x[:, 2], x[:, 3]) + 2.0 * e
+    assert np.all(margin >= dense - 0.5 * step * lipschitz - 1e-12)
+    assert np.all((tau >= 0.0) & (tau <= params.evader_max_speed / params.pursuer_max_accel))
+    single = evasion_margin(x[3], params)
+    assert single == (margin[3], tau[3])
+    uncapped = params.replace(pursuer_max_speed=1e6)
+    finite = np.isfinite(guaranteed_capture_time(x, uncapped))
+    clear = np.abs(margin) > 1e-9
+    if params.capture_radius < side_step_radius(params):
+        assert 20 < np.sum(finite) < n - 20
+        np.testing.assert_array_equal((margin <= 0.0)[clear], finite[clear])
+    else:  # the margin's window ends at R(v̄E/āP) = r - v̄E²/(2 āP) >= 0: a weaker test there
+        assert np.all(finite[(margin <= 0.0) & clear])
+    u = side_step_direction(x, params)
+    np.testing.assert_allclose(np.hypot(u[:, 0], u[:, 1]), 1.0, rtol=1e-12)
+    xi = x[:, 0:2] - x[:, 4:6] + tau[:, None] * x[:, 2:4]
+    np.testing.assert_allclose(np.einsum("ij,ij->i", u, -xi), np.hypot(xi[:, 0], xi[:, 1]))
+
+
+def test_side_step_direction_degenerate_states_and_registry():
+    params = GameParams()
+    same = np.array([1.0, 2.0, 0.0, 0.0, 1.0, 2.0])  # coincident, at rest: +x
+    np.testing.assert_array_equal(side_step_direction(same, params), [1.0, 0.0])
+    ahead = np.array([0.0, 0.0, 1.0, 0.0, 0.25, 0.0])  # ξ(τ*) = 0: straight away from P
+    assert evasion_margin(ahead, params)[0] < 0.0
+    np.testing.assert_allclose(side_step_direction(ahead, params), [1.0, 0.0], atol=1e-9)
+    with pytest.raises(ValueError, match="finite"):
+        evasion_margin(np.array([0, 0, 0, np.inf, 1, 1.0]), params)
+    policy = make_policy("side_step", "evader", params, dt=DT)
+    assert isinstance(policy, SideStepEvader)
+    with pytest.raises(ValueError, match="no pursuer policy"):
+        make_policy("side_step", "pursuer", params)
+
+
+def _below_side_step_cases():
+    sc = SCENARIOS["I"]
+    yield sc.params.replace(capture_radius=0.1), sc.initial_state[None]
+    params = RANDOM_PARAMS.replace(capture_radius=0.1)  # Scenario II's bounds
+    yield params, np.concatenate([SCENARIOS["II"].initial_state[None], random_states(2, 1, params)])
+
+
+@pytest.mark.parametrize(("params", "states"), list(_below_side_step_cases()), ids=["I", "II"])
+def test_below_the_side_step_radius_no_pursuer_captures_the_side_step_evader(params, states):
+    """Radius 0.1 < v̄E²/(2 āP) = 0.125, from the scenario's x0 (and, under Scenario II's
+    bounds, two random states): "nash", "nash_governed" and "guidance" do not capture the
+    side-step evader within 10 s, and its margin never falls below ``min(F(0), v̄E²/(2 āP) -
+    r)`` by more than the zero-order hold's 1e-3 (measured at dt 0.01: none; 40 s and more
+    pursuers in docs/closed_loop.md). The test fails if any pursuer captures."""
+    floor = side_step_radius(params) - params.capture_radius
+    start = np.minimum(evasion_margin(states, params)[0], floor)
+    for pursuer in ("nash", "nash_governed", "guidance"):
+        ep = batch_rollout(params, pursuer, "side_step", states, dt=DT, max_time=10.0, record=True)
+        assert not ep.captured.any(), (pursuer, ep.capture_time)
+        path = evasion_margin(ep.states.reshape(-1, 6), params)[0].reshape(-1, len(states))
+        assert np.all(path.min(axis=0) >= start - 1e-3), (pursuer, path.min(axis=0))
 
 
 @st.composite
