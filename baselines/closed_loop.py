@@ -37,7 +37,7 @@ from baselines.nash import solve
 from baselines.policies import NashEvader, NashEvaderOpenLoop, SideStepEvader
 from pe_env.params import SCENARIOS, GameParams
 from pe_env.policy import Policy, RandomPolicy
-from pe_env.rollout import batch_rollout
+from pe_env.rollout import BatchEpisodes, batch_rollout
 
 __all__ = [
     "LEARNED",
@@ -46,6 +46,7 @@ __all__ = [
     "evader_suite",
     "main",
     "save_side_step_figure",
+    "side_step_games",
     "study_states",
     "suite_capture_times",
 ]
@@ -263,6 +264,18 @@ def _suite_table(
             print(f"| {label} | {pursuer} | " + " | ".join(cells) + " |", flush=True)
 
 
+def side_step_games(
+    params: GameParams, pursuer: str | Policy, states: FloatArray, dt: float, max_time: float
+) -> tuple[BatchEpisodes, FloatArray]:
+    """``pursuer`` against the side-step evader from ``states`` (N, 6): the episodes (states
+    recorded) and the evader's margin (:func:`baselines.guarantee.evasion_margin`) at every
+    step, ``(steps + 1, N)`` (a captured row keeps its capture state's margin)."""
+    ep = batch_rollout(params, pursuer, "side_step", states, dt, max_time, record=True)
+    assert ep.states is not None
+    margin = np.asarray(evasion_margin(ep.states.reshape(-1, 6), params)[0])
+    return ep, margin.reshape(-1, len(states))
+
+
 def _side_step_table(
     cases: Sequence[tuple[str, GameParams, FloatArray]],
     pursuers: Sequence[str],
@@ -280,10 +293,7 @@ def _side_step_table(
         floor = side_step_radius(params) - params.capture_radius
         start = np.minimum(np.atleast_1d(evasion_margin(states, params)[0]), floor)
         for pursuer in pursuers:
-            ep = batch_rollout(params, pursuer, "side_step", states, dt, max_time, record=True)
-            assert ep.states is not None
-            path = evasion_margin(ep.states.reshape(-1, 6), params)[0].reshape(-1, len(states))
-            # Rows freeze at capture; their margin after it is that of the capture state.
+            ep, path = side_step_games(params, pursuer, states, dt, max_time)
             slack = path.min(axis=0) - start
             ratio = ep.capture_time / value
             print(
@@ -318,13 +328,11 @@ def save_side_step_figure(
     fig, axes = plt.subplots(2, len(radii), figsize=(5.2 * len(radii), 8.0), squeeze=False)
     for col, r in enumerate(radii):
         params = sc.params.replace(capture_radius=r)
-        ep = batch_rollout(
-            params, pursuer, "side_step", sc.initial_state[None], dt, max_time, record=True
-        )
+        ep, margins = side_step_games(params, pursuer, sc.initial_state[None], dt, max_time)
         assert ep.states is not None
         x = ep.states[:, 0]
         steps = len(x) if not ep.captured[0] else math.ceil(ep.capture_time[0] / dt - 1e-9) + 1
-        x = x[:steps]
+        x, margin = x[:steps], margins[:steps, 0]
         t = dt * np.arange(len(x))
         ax = axes[0, col]
         ax.plot(x[:, 0], x[:, 1], lw=0.8, label=f"pursuer ({pursuer})")
@@ -338,7 +346,6 @@ def save_side_step_figure(
         )
         ax.set(aspect="equal", xlabel="x (m)", ylabel="y (m)", title=f"r = {r:g}: {outcome}")
         ax.legend(fontsize=8, loc="best")
-        margin = np.atleast_1d(evasion_margin(x, params)[0])
         distance = np.hypot(x[:, 4] - x[:, 0], x[:, 5] - x[:, 1]) - r
         floor = side_step_radius(params) - r
         ax = axes[1, col]

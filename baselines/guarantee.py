@@ -191,6 +191,14 @@ def evasion_margin(
         ``|vP| <= 1e-10`` the ends alone (``|ξ|`` then moves by at most ``1e-10 τ``).
     """
     x, single = _batch(states)
+    best, where = _margin(x, params)
+    if single:
+        return float(best[0]), float(where[0])
+    return best, where
+
+
+def _margin(x: FloatArray, params: GameParams) -> tuple[FloatArray, FloatArray]:
+    """:func:`evasion_margin` of a checked (N, 6) batch."""
     a, e, r = params.pursuer_max_accel, params.evader_max_speed, params.capture_radius
     d = x[:, 0:2] - x[:, 4:6]
     v = x[:, 2:4]
@@ -217,10 +225,7 @@ def evasion_margin(
     values = np.sqrt(qx * qx + qy * qy) - (r - e * candidates + 0.5 * a * candidates * candidates)
     k = np.argmin(values, axis=1)
     index = np.arange(n)
-    best, where = values[index, k], candidates[index, k]
-    if single:
-        return float(best[0]), float(where[0])
-    return best, where
+    return values[index, k], candidates[index, k]
 
 
 def side_step_direction(states: npt.ArrayLike, params: GameParams) -> FloatArray:
@@ -228,8 +233,7 @@ def side_step_direction(states: npt.ArrayLike, params: GameParams) -> FloatArray
     coasting position at the horizon of :func:`evasion_margin`, ``-ξ(τ*)/|ξ(τ*)|``; straight
     away from the pursuer where ``ξ(τ*) = 0``, along +x where the agents coincide too."""
     x, single = _batch(states)
-    _, tau = evasion_margin(x, params)
-    tau = np.atleast_1d(tau)
+    _, tau = _margin(x, params)
     away = x[:, 4:6] - x[:, 0:2] - tau[:, None] * x[:, 2:4]  # -ξ(τ*)
     norm = np.hypot(away[:, 0], away[:, 1])
     los = x[:, 4:6] - x[:, 0:2]

@@ -11,7 +11,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from baselines.closed_loop import LEARNED, LEARNED_EVADER, SUITE, suite_capture_times
+from baselines.closed_loop import (
+    LEARNED,
+    LEARNED_EVADER,
+    SUITE,
+    side_step_games,
+    suite_capture_times,
+)
 from baselines.exploit import RANDOM_PARAMS, random_states
 from baselines.guarantee import (
     evasion_margin,
@@ -24,7 +30,6 @@ from baselines.nash import solve
 from baselines.policies import NashPursuer, SideStepEvader
 from pe_env import SCENARIOS, GameParams
 from pe_env.policy import make_policy
-from pe_env.rollout import batch_rollout
 
 DT = 0.01
 _EXAMPLES = int(os.environ.get("GUARANTEE_TEST_EXAMPLES", "200"))
@@ -265,9 +270,8 @@ def test_below_the_side_step_radius_no_pursuer_captures_the_side_step_evader(par
     floor = side_step_radius(params) - params.capture_radius
     start = np.minimum(evasion_margin(states, params)[0], floor)
     for pursuer in ("nash", "nash_governed", "guidance"):
-        ep = batch_rollout(params, pursuer, "side_step", states, dt=DT, max_time=10.0, record=True)
+        ep, path = side_step_games(params, pursuer, states, DT, 10.0)
         assert not ep.captured.any(), (pursuer, ep.capture_time)
-        path = evasion_margin(ep.states.reshape(-1, 6), params)[0].reshape(-1, len(states))
         assert np.all(path.min(axis=0) >= start - 1e-3), (pursuer, path.min(axis=0))
 
 
