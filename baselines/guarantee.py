@@ -50,7 +50,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from baselines.nash import _quartic_roots, solve
+from baselines.nash import solve
+from baselines.numerics import quartic_roots_batch
 from pe_env.params import GameParams
 from pe_env.policy import as_state_batch
 
@@ -125,7 +126,7 @@ def guaranteed_capture_time(states: npt.ArrayLike, params: GameParams) -> float 
         c2 = (vv[rows] - e * e - a * r) / (a * a)
         c1 = 2.0 * (dv[rows] + r * e) / (a * a)
         c0 = (dd[rows] - r * r) / (a * a)
-        first = _quartic_roots(c0, c1, c2, c3, hi[rows])[:, 0]
+        first = quartic_roots_batch(c0, c1, c2, c3, hi[rows])[:, 0]
         out[rows] = np.where(np.isfinite(first), first, np.inf)
     out[dd <= r * r] = 0.0
     return float(out[0]) if single else out
@@ -338,7 +339,7 @@ def _margin(x: FloatArray, params: GameParams) -> tuple[FloatArray, FloatArray]:
         c2 = (w * w - a * a * dd + 4.0 * a * e * dv - e * e * w) / scale
         c1 = 2.0 * (dv * w + a * e * dd - e * e * dv) / scale
         c0 = (dv * dv - e * e * dd) / scale
-        roots = _quartic_roots(c0, c1, c2, c3, np.full(len(rows), top))
+        roots = quartic_roots_batch(c0, c1, c2, c3, np.full(len(rows), top))
         candidates[rows, 2:] = np.where(np.isnan(roots), 0.0, roots)
     qx = d[:, 0, None] + candidates * v[:, 0, None]
     qy = d[:, 1, None] + candidates * v[:, 1, None]

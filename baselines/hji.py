@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from baselines.nash import _golden_min
+from baselines.numerics import golden_min
 from baselines.policies import first_reach, limit_norm
 from pe_env.dynamics import pursuer_motion
 from pe_env.params import SCENARIOS, GameParams
@@ -732,7 +732,7 @@ def min_time_to_disk(states: npt.ArrayLike, params: GameParams, n_angles: int = 
     table = np.stack([times(np.full(n, a)) for a in angles], axis=1)
     best = np.argmin(table, axis=1)
     step = 2.0 * np.pi / n_angles
-    _, refined = _golden_min(times, angles[best] - step, angles[best] + step, n_iter=40)
+    _, refined = golden_min(times, angles[best] - step, angles[best] + step, n_iter=40)
     out = np.minimum(table.min(axis=1), refined)
     inside = np.hypot(batch[:, 4] - batch[:, 0], batch[:, 5] - batch[:, 1]) <= r
     return np.where(inside, 0.0, out)

@@ -4,9 +4,9 @@ Usage::
 
     python benchmarks/bench_solver.py                  # sizes 1, 1000, 100000 and re-planning
     python benchmarks/bench_solver.py --sizes 1 5000 --repeats 7 --params II
-    git show HEAD:baselines/nash.py > /tmp/nash_head.py
-    python benchmarks/bench_solver.py --compare /tmp/nash_head.py   # old and new, interleaved
-    python benchmarks/bench_solver.py --radius 0 0.1 --sizes 1 1000 --replan 0  # capture radius
+    python benchmarks/bench_solver.py --compare tests/reference/nash_numpy.py  # the NumPy solver
+    python benchmarks/bench_solver.py --radius 0 0.2 --sizes 1 1000 --replan 0  # capture radius
+    python benchmarks/bench_solver.py --compile-time   # first-call compile and cache load
     python benchmarks/bench_solver.py --radius-effect 1000   # V(r)/V(0) at the env defaults
 
 For each size the script times ``solve`` on a fixed batch (``--repeats`` runs, after one warm-up)
@@ -30,9 +30,13 @@ docs/solver.md), so this is a cold solve of the advanced batch.
 (``pe_env.core.sample_initial_states`` with ``GameParams()``, r = 0.1 unless ``--radius``), and on
 N closer ones (distance 0.2 to 1).
 
-``--compare PATH`` loads a second copy of the solver module from PATH and times it on the same
+``--compare PATH`` loads a second solver module from PATH (``tests/reference/nash_numpy.py`` is the
+pure-NumPy solver the compiled one replaced, kept as the tests' oracle) and times it on the same
 inputs, alternating the two run by run, so both see the same machine load; it also prints the
-largest relative difference of their values.
+largest relative difference of their values and the speed ratio.
+
+``--compile-time`` runs two fresh processes on an empty ``NUMBA_CACHE_DIR``: the first compiles
+the kernels on its first call, the second must load them from the cache (no recompilation).
 """
 
 from __future__ import annotations
@@ -128,7 +132,11 @@ def main() -> None:
     ap.add_argument("--compare", metavar="PATH", help="a second nash.py to time alongside")
     ap.add_argument("--radius", type=float, nargs="+", help="capture radii (default: the set's)")
     ap.add_argument("--radius-effect", type=int, default=0, metavar="N", help="V(r)/V(0) only")
+    ap.add_argument("--compile-time", action="store_true", help="compile and cache-load times")
     args = ap.parse_args()
+    if args.compile_time:
+        compile_time()
+        return
     if args.radius_effect:
         for radius in args.radius or [GameParams().capture_radius]:
             radius_effect(args.radius_effect, GameParams(capture_radius=radius), args.seed)
@@ -153,6 +161,9 @@ def _run(args, impls, params: GameParams) -> None:
                     per[k].append(statistics.median(runs))
             for (label, _), times in zip(impls, per, strict=True):
                 times.sort()
+                if label != "solve":
+                    ratio = statistics.median(times) / statistics.median(per[0])
+                    label = f"{label} ({ratio:.0f}x)"
                 print(
                     f"{label:<16s} single state: median {statistics.median(times) * 1e6:9.1f} us"
                     f"  (min {times[0] * 1e6:.1f}, max {times[-1] * 1e6:.1f}; {len(times)} "
@@ -163,6 +174,45 @@ def _run(args, impls, params: GameParams) -> None:
     if args.replan:
         states = replan_states(args.replan, params, args.seed, args.dt)
         _batch("re-plan", states, impls, params, args.repeats)
+
+
+_FIRST_CALL = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+from baselines import nash
+from baselines.nash import _radius, _tiers
+from pe_env.params import GameParams
+t1 = time.perf_counter()
+x = np.array([[0.0, 0.0, 0.0, 1.0, 5.0, 5.0]] * 4)
+nash.solve(x, GameParams(capture_radius=0.0))
+t2 = time.perf_counter()
+nash.solve(x, GameParams(capture_radius=0.2))
+t3 = time.perf_counter()
+kernels = (_tiers.solve_point_rows, _radius.solve_radius_rows)
+misses = sum(len(k.stats.cache_misses) for k in kernels)
+print(f"{t1 - t0:.2f} {t2 - t1:.2f} {t3 - t2:.2f} {misses}")
+"""
+
+
+def compile_time() -> None:
+    """Time the first call of ``solve`` in a fresh process, twice on one empty cache."""
+    import os
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for label in ("first process (empty cache)", "second process (cache filled)"):
+            out = subprocess.run(
+                [sys.executable, "-c", _FIRST_CALL], env=env, capture_output=True, text=True,
+                check=True,
+            ).stdout.split()  # fmt: skip
+            imp, point, radius, misses = float(out[0]), float(out[1]), float(out[2]), int(out[3])
+            print(
+                f"{label}: import {imp:.2f} s, first solve r = 0: {point:.2f} s, first solve "
+                f"r > 0: {radius:.2f} s, kernels compiled in this process: {misses}"
+            )
 
 
 def radius_effect(n: int, params: GameParams, seed: int) -> None:
@@ -189,11 +239,15 @@ def _batch(label, states, impls, params, repeats) -> None:
     values = [m.solve(states, params) for _, m in impls]
     cases = np.bincount(values[0].case, minlength=3)[1:]
     fns = [lambda m=m: m.solve(states, params) for _, m in impls]
-    for (name, _), runs in zip(impls, _time(fns, repeats), strict=True):
+    timed = _time(fns, repeats)
+    for (name, _), runs in zip(impls, timed, strict=True):
         print(_line(f"{name} {label}", size, runs, f"  cases 1/2: {cases[0]}/{cases[1]}"))
     if len(values) > 1:
+        ratio = statistics.median(timed[1]) / statistics.median(timed[0])
+        print(f"{'':<16s} solve is {ratio:.1f}x faster than compare (medians)")
         a, b = values[0].capture_time, values[1].capture_time
         rel = np.abs(a - b) / np.maximum(np.abs(b), 1e-300)
+        rel[a == b] = 0.0
         print(f"{'':<16s} largest relative difference of the values: {rel.max():.2e}")
 
 

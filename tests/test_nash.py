@@ -27,6 +27,7 @@ from baselines.nash import (
     time_to_max_speed,
     value,
 )
+from baselines.numerics import quartic_roots_batch
 from pe_env.params import SCENARIOS, GameParams
 from tests.bruteforce import bang_coast_position, brute_force_value
 
@@ -365,7 +366,7 @@ def test_quartic_roots_against_numpy():
     roots kept."""
     rng = np.random.default_rng(0)
     c = rng.normal(size=(400, 4)) * [3, 2, 1, 0.5]
-    got = nash._quartic_roots(c[:, 0], c[:, 1], c[:, 2], c[:, 3], np.full(400, 10.0))
+    got = quartic_roots_batch(c[:, 0], c[:, 1], c[:, 2], c[:, 3], np.full(400, 10.0))
     for i in range(400):
         ref = np.roots([-0.25, c[i, 3], c[i, 2], c[i, 1], c[i, 0]])
         ref = np.sort([z.real for z in ref if abs(z.imag) < 1e-9 and 0 < z.real <= 10])
@@ -373,7 +374,7 @@ def test_quartic_roots_against_numpy():
         np.testing.assert_allclose(mine, ref, atol=1e-9)
     # -(t - 1)²(t - 2)(t + 3)/4: the double root at 1 is found (a rounding-level tangency).
     poly = -0.25 * np.poly([1.0, 1.0, 2.0, -3.0])
-    got = nash._quartic_roots(*(np.array([z]) for z in poly[::-1][:4]), np.array([10.0]))
+    got = quartic_roots_batch(*(np.array([z]) for z in poly[::-1][:4]), np.array([10.0]))
     np.testing.assert_allclose(got[0][~np.isnan(got[0])], [1.0, 2.0], atol=1e-7)
 
 
@@ -705,3 +706,70 @@ def test_denormal_distance_is_solved_as_the_limit():
         assert sol.capture_time == pytest.approx(0.5, abs=1e-12)
         assert np.all(np.isfinite(sol.capture_point))
     assert solve(np.zeros(6), params).capture_time == 0.0
+
+
+# ------------------------------------------------------------------------------------------
+# The compiled kernels against the NumPy reference solver they replaced
+# ------------------------------------------------------------------------------------------
+
+
+def _reference_batches(radius, n):
+    """States from the families above and the benchmark's mixed batch, at a capture radius."""
+    from benchmarks.bench_solver import mixed_states
+
+    out = []
+    for k, (kind, params) in enumerate(
+        [("broad", P_II), ("close", P_FAST), ("cap", P_WIDE), ("end", P_II), ("nearcap", P_II)]
+    ):
+        p = params.replace(capture_radius=radius)
+        out.append((make_states(kind, n, 100 + k, p), p))
+    mixed = GameParams(1.0, 4.0, 0.3, radius)
+    out.append((mixed_states(4 * n, mixed, 7), mixed))
+    return out
+
+
+def test_compiled_solver_equals_the_numpy_reference_at_point_capture():
+    """The kernels port the three tiers of ``tests/reference/nash_numpy.py``: the same values to
+    1e-12 relative (measured: 1.4e-13 on 100k mixed states; ``python -m
+    tests.reference.compare_solver`` runs 1M over every family)."""
+    from tests.reference import nash_numpy
+
+    for x, p in _reference_batches(0.0, 300):
+        new = solve(x, p)
+        with np.errstate(all="ignore"):
+            ref = nash_numpy.solve(x, p)
+        np.testing.assert_allclose(new.capture_time, ref.capture_time, rtol=1e-12, atol=0)
+        np.testing.assert_array_equal(new.case, ref.case)
+
+
+def test_certified_radius_tiers_agree_with_the_reference_search():
+    """With a capture radius the reference is a search over evader headings whose zooms stop
+    once a level gains less than 1e-10 of the value; the certified tiers give the supremum it
+    converges to: never below it by more than that, and within it everywhere (measured: 2.3e-12
+    on 3000 states)."""
+    from tests.reference import nash_numpy
+
+    for x, p in _reference_batches(0.2, 40):
+        new = solve(x, p).capture_time
+        with np.errstate(all="ignore"):
+            ref = nash_numpy.solve(x, p).capture_time
+        assert np.all(new >= ref * (1.0 - 1e-10))
+        np.testing.assert_allclose(new, ref, rtol=1e-10, atol=0)
+
+
+def test_kernels_load_from_the_disk_cache_in_a_second_process():
+    """``cache=True``: a new process finds the compiled solver on disk and does not compile it
+    (this process has compiled or loaded it already)."""
+    import subprocess
+    import sys
+
+    solve(SCENARIOS["II"].initial_state, SCENARIOS["II"].params)
+    code = (
+        "from baselines.nash import solve, _tiers; from pe_env import SCENARIOS; "
+        "s = SCENARIOS['II']; solve(s.initial_state, s.params); "
+        "print(len(_tiers.solve_point_rows.stats.cache_misses), "
+        "len(_tiers.solve_point_rows.stats.cache_hits))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    misses, hits = (int(z) for z in out.stdout.split())
+    assert misses == 0 and hits >= 1

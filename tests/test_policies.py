@@ -185,20 +185,20 @@ def test_first_reach_agrees_with_the_solver_at_the_nash_heading():
     np.testing.assert_allclose(np.angle(np.exp(1j * (heading - sol.pursuer_heading))), 0, atol=1e-7)
 
 
-@pytest.mark.parametrize("few_rows", [0, 10**9], ids=["many-rows path", "few-rows path"])
-def test_first_reach_rows_are_independent_and_captured_rows_skip_the_search(monkeypatch, few_rows):
-    """Blocks of rows give the same floats as one batch; a row inside the capture radius gets
-    time 0 and the line of sight; the others are genuine interceptions of the evader's line."""
+def test_first_reach_rows_are_independent_and_captured_rows_skip_the_search():
+    """Any split of the rows gives the same floats as one batch; a row inside the capture radius
+    gets time 0 and the line of sight; the others are genuine interceptions of the evader's
+    line."""
     from baselines import policies
 
-    monkeypatch.setattr(policies, "_FEW_ROWS", few_rows)
     states = _random_states(12, seed=8)
     states[:2, 4:6] = states[:2, 0:2] + [[0.06, -0.05], [0.0, 0.1]]  # within r = 0.1
     velocity = PARAMS.evader_max_speed * np.stack([np.cos(np.arange(12)), np.sin(np.arange(12))], 1)
     whole = policies.first_reach(states, velocity, PARAMS)
-    monkeypatch.setattr(policies, "_ROW_BLOCK", 5)
-    blocks = policies.first_reach(states, velocity, PARAMS)
-    for a, b in zip(whole, blocks, strict=True):
+    parts = [
+        policies.first_reach(states[k : k + 5], velocity[k : k + 5], PARAMS) for k in (0, 5, 10)
+    ]
+    for a, b in zip(whole, (np.concatenate(z) for z in zip(*parts, strict=True)), strict=True):
         np.testing.assert_array_equal(a, b)
     time, heading = whole
     np.testing.assert_array_equal(time[:2], 0.0)
@@ -348,17 +348,13 @@ def _first_reach_by_full_scan(states, velocity, params, n_grid=20_000, n_bisect=
     return hi
 
 
-@pytest.mark.parametrize("few_rows", [0, 10**9], ids=["many-rows path", "few-rows path"])
-def test_first_reach_equals_a_dense_scan_of_the_definition_from_time_zero(monkeypatch, few_rows):
-    """Large batches skip the times before a lower bound and refine by Newton's method, small
-    ones scan from t = 0 and refine by splits: neither may change the answer. Against a dense
-    scan of the definition from t = 0 (20000 points, bisection), on random states, pursuers on
-    and near the cap, evaders straight ahead of a capped pursuer (the contact where the evader's
-    line passes ``xP + vP t``, where the gap is steep) and slow or motionless evaders; and each
-    path's rows do not depend on the other rows."""
+def test_first_reach_equals_a_dense_scan_of_the_definition_from_time_zero():
+    """The search skips the times before a lower bound and refines by Newton's method: neither
+    may change the answer. Against a dense scan of the definition from t = 0 (20000 points,
+    bisection), on random states, pursuers on and near the cap, evaders straight ahead of a
+    capped pursuer (the contact where the evader's line passes ``xP + vP t``, where the gap is
+    steep) and slow or motionless evaders; and the rows do not depend on the other rows."""
     from baselines import policies
-
-    monkeypatch.setattr(policies, "_FEW_ROWS", few_rows)
 
     rng = np.random.default_rng(11)
     n = 60
