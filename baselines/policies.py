@@ -19,7 +19,7 @@ name                        pursuer                          evader
 
 The paper's strategies (eqs. (ops1) and (opst2)) are computed by :func:`baselines.nash.solve`,
 with point capture by default (the paper's game; ``radius_aware=True`` plans at the game's capture
-radius, about 10-40x slower: :func:`planning_params`).
+radius, about 5x slower: :func:`planning_params`).
 Planned once at :meth:`reset` and then followed (full thrust along the planned heading until the
 speed cap, then coast: "nash_open_loop", also named "nash_paper_open_loop"), they are how the
 paper's figures were made, and Nash vs Nash then ends at V(x0). Re-planned from the current state
@@ -95,9 +95,8 @@ def planning_params(params: GameParams, radius_aware: bool) -> GameParams:
     fast solver) unless ``radius_aware``; the game's capture radius still decides capture.
 
     :func:`baselines.nash.solve` honours ``capture_radius > 0`` (the pursuer's reachable region
-    dilated by it), but that path is a search about 10-40x slower than point capture
-    (``docs/solver.md``), too slow for an opponent re-planned every step; at the env default
-    radius 0.1 the two values differ by about ``r / (v̄P - v̄E)`` (median ``V(r)/V(0)`` 0.988).
+    dilated by it) at about a fifth of the point-capture speed in a batch (``docs/solver.md``);
+    for most states the two values differ by about ``r / (v̄P - v̄E)``.
     """
     return params if radius_aware else params.replace(capture_radius=0.0)
 

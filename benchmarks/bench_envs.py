@@ -322,8 +322,8 @@ def solver_case(n: int, quick: bool) -> Callable[[], int]:
     _require_nash()
     from baselines.nash import solve
 
-    # point capture, as the Nash policies and the shaping table plan (the radius-aware search is
-    # about 35x slower; benchmarks/bench_solver.py --radius times it)
+    # point capture, as the Nash policies and the shaping table plan (the radius-aware solver is
+    # about 5x slower; benchmarks/bench_solver.py --radius times it)
     params = GameParams(capture_radius=0.0)
     states = mixed_states(n, params, np.random.default_rng(0))
     calls = 1

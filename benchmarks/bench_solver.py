@@ -23,7 +23,7 @@ advanced by one env step (``--dt``, default 0.01 s) under its own Nash controls 
 docs/solver.md), so this is a cold solve of the advanced batch.
 
 ``--radius R [R ...]`` runs everything once per capture radius (default: the parameter set's own,
-0). With ``r > 0`` ``solve`` dilates the pursuer's region (~35 times slower; docs/solver.md).
+0). With ``r > 0`` ``solve`` dilates the pursuer's region (~5 times slower; docs/solver.md).
 
 ``--radius-effect N`` prints instead how much the capture radius changes V: ``V(r)/V(0)`` and
 ``V(0) - V(r)`` on N initial states of the environment's default distribution

@@ -765,10 +765,10 @@ def test_kernels_load_from_the_disk_cache_in_a_second_process():
 
     solve(SCENARIOS["II"].initial_state, SCENARIOS["II"].params)
     code = (
-        "from baselines.nash import solve, _tiers; from pe_env import SCENARIOS; "
+        "from baselines.nash import solve, _radius; from pe_env import SCENARIOS; "
         "s = SCENARIOS['II']; solve(s.initial_state, s.params); "
-        "print(len(_tiers.solve_point_rows.stats.cache_misses), "
-        "len(_tiers.solve_point_rows.stats.cache_hits))"
+        "print(len(_radius.solve_state.stats.cache_misses), "
+        "len(_radius.solve_state.stats.cache_hits))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     misses, hits = (int(z) for z in out.stdout.split())

@@ -147,8 +147,8 @@ class NashValueTable:
         states[:, 2] = (s * np.cos(a)).ravel()
         states[:, 3] = (s * np.sin(a)).ravel()
         states[:, 4] = r.ravel()  # the evader on the +x axis
-        # Point capture: the fast solver (the radius-aware one is 10-40x slower); a potential
-        # need not be the value of the game played, it only guides.
+        # Point capture (the radius-aware solver is ~5x slower); a potential need not be the
+        # value of the game played, it only guides.
         point = params.replace(capture_radius=0.0)
         self.values = np.asarray(value(states, point)).reshape(r.shape)
         self._interp = RegularGridInterpolator((self.distance, self.speed, self.angle), self.values)

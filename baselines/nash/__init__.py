@@ -131,6 +131,7 @@ processes load them from the cache.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -188,11 +189,17 @@ class NashSolution:
     capture_point: FloatArray
 
 
+_KERNELS: tuple | None = None
+
+
 def _kernels():
     """The compiled modules, imported on first use (importing numba costs ~0.4 s)."""
-    from baselines.nash import _curve, _radius, _tiers
+    global _KERNELS
+    if _KERNELS is None:
+        from baselines.nash import _curve, _radius, _tiers
 
-    return _curve, _tiers, _radius
+        _KERNELS = (_curve, _tiers, _radius)
+    return _KERNELS
 
 
 def _as_states(states):
@@ -229,7 +236,10 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
     Returns:
         A ``NashSolution`` (scalars for a single state, arrays for a batch).
     """
-    batch, single = _as_states(states)
+    arr = np.asarray(states, dtype=np.float64)
+    if arr.shape == (6,):
+        return _solve_single(arr, params)
+    batch, single = _as_states(arr)
     if not np.all(np.isfinite(batch)):
         raise ValueError("states must be finite")
     _, tiers, radius = _kernels()
@@ -270,6 +280,25 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
     if single:
         return NashSolution(float(t_out[0]), float(thp[0]), float(the[0]), int(case[0]), point[0])
     return NashSolution(t_out, thp, the, case, point)
+
+
+def _solve_single(x: FloatArray, params: GameParams) -> NashSolution:
+    """:func:`solve` for one (6,) state: the same kernels, called with scalars."""
+    xp, yp, vpx, vpy, xe, ye = x.tolist()
+    finite = math.isfinite
+    if not (finite(xp) and finite(yp) and finite(vpx) and finite(vpy) and finite(xe)):
+        raise ValueError("states must be finite")
+    if not finite(ye):
+        raise ValueError("states must be finite")
+    radius = (_KERNELS or _kernels())[2]
+    a, vm, ve = params.pursuer_max_accel, params.pursuer_max_speed, params.evader_max_speed
+    length = vm * vm / a
+    t, thp, the, case = radius.solve_state(
+        xp, yp, vpx, vpy, xe, ye, a, vm, ve, params.capture_radius, _MIN_RADIUS * length,
+        _COINCIDENT,
+    )  # fmt: skip
+    point = np.array([xe + ve * t * math.cos(the), ye + ve * t * math.sin(the)])
+    return NashSolution(t, thp, the, case, point)
 
 
 def value(states: npt.ArrayLike, params: GameParams) -> float | FloatArray:

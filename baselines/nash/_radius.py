@@ -274,3 +274,30 @@ def solve_radius_rows(d, v, e, r, out_v, out_the, out_thp, out_case, out_tier, l
         out_v[i], out_the[i], out_thp[i], out_case[i], out_tier[i] = solve_radius_one(
             d[i, 0], d[i, 1], v[i, 0], v[i, 1], e, r, ws, rws
         )
+
+
+@njit(cache=True)
+def solve_state(xp, yp, vpx, vpy, xe, ye, accel, vmax, vevader, radius, min_radius, coincident):
+    """One raw state, physical units in and out: ``(V, θP, θE, case)`` (the batch path of
+    :func:`baselines.nash.solve` for a (6,) state, without its array overhead)."""
+    length = vmax * vmax / accel
+    dx = (xp - xe) / length
+    dy = (yp - ye) / length
+    vx = vpx / vmax
+    vy = vpy / vmax
+    e = vevader / vmax
+    r = radius / length
+    dist = math.hypot(dx, dy)
+    if dist > 0.0 and dist < coincident:
+        dx *= coincident / dist
+        dy *= coincident / dist
+        dist = math.hypot(dx, dy)
+    if dist <= r:
+        away = math.atan2(-dy, -dx)
+        return 0.0, wrap(away), wrap(away), 1
+    ws = tiers.make_workspace()
+    if r > min_radius:
+        v_, the, thp, case, _ = solve_radius_one(dx, dy, vx, vy, e, r, ws, make_radius_workspace())
+    else:
+        v_, the, thp, case, _ = tiers.solve_point_one(dx, dy, vx, vy, e, ws)
+    return v_ * (vmax / accel), wrap(thp), wrap(the), case
