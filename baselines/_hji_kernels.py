@@ -181,10 +181,9 @@ def _close_node(a_up, b_up, a_lo, b_lo, self_up, self_lo):
     return up, lo, max(change_up, change_lo)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def sweep3(
-    w_up,
-    w_lo,
+    w,
     disp,
     vnew,
     evader_step,
@@ -197,12 +196,15 @@ def sweep3(
     h,
     slope,
     order,
+    upper,
 ):
-    """One Gauss-Seidel sweep of the upper and lower semi-Lagrangian operators, in place.
+    """One Gauss-Seidel sweep of the upper or the lower semi-Lagrangian operator, in place.
 
     Args:
-        w_up, w_lo: (nu, n1, n2) Kruzkov values of the upper (``min_a max_w``: the evader sees
-            the pursuer's control of the step) and lower (``max_w min_a``) games.
+        w: (nu, n1, n2) Kruzkov values of the upper (``upper``: ``min_a max_w``, the evader
+            sees the pursuer's control of the step) or the lower (``max_w min_a``) game. The two
+            games never read each other's values, so their sweeps can run at once (the GIL is
+            released).
         disp, vnew: (n1, n2, na, 2) pursuer displacement and final velocity over one step of
             length ``h`` from each velocity node, per thrust direction (exact dynamics).
         evader_step: (nw, 2) evader displacements ``w h``.
@@ -216,18 +218,16 @@ def sweep3(
     the scheme's, whatever the order.
 
     Returns:
-        The largest change of the time ``T = -log(1 - W)`` over the nodes (both games).
+        The largest change of the time ``T = -log(1 - W)`` over the nodes.
     """
-    nu, n1, n2 = w_up.shape
+    nu, n1, n2 = w.shape
     na = disp.shape[2]
     nw = evader_step.shape[0]
     decay = math.exp(-h)
     step_cost = 1.0 - decay
     worst = 0.0
-    a_up = np.empty((na, nw))
-    b_up = np.empty((na, nw))
-    a_lo = np.empty((na, nw))
-    b_lo = np.empty((na, nw))
+    a_mat = np.empty((na, nw))
+    b_mat = np.empty((na, nw))
     for ii in range(1, nu):
         i = nu - ii if order & 1 else ii
         rho = rho_nodes[i]
@@ -235,8 +235,7 @@ def sweep3(
             j = n1 - 1 - jj if order & 2 else jj
             for kk in range(n2):
                 k = n2 - 1 - kk if order & 4 else kk
-                self_up = w_up[i, j, k]
-                self_lo = w_lo[i, j, k]
+                own = w[i, j, k]
                 for a in range(na):
                     px = disp[j, k, a, 0]
                     py = disp[j, k, a, 1]
@@ -247,7 +246,10 @@ def sweep3(
                         y1 = evader_step[e, 1] - py
                         s = _segment_hit(rho, 0.0, x1, y1, r)
                         if s >= 0.0:
-                            _captured(a_up, b_up, a_lo, b_lo, a, e, s, h)
+                            # The pair captures at fraction s of the step: its value is the
+                            # Kruzkov cost of getting there, with no dependence on the node.
+                            a_mat[a, e] = 1.0 - math.exp(-s * h)
+                            b_mat[a, e] = 0.0
                             continue
                         rho1 = math.sqrt(x1 * x1 + y1 * y1)
                         ex = x1 / rho1
@@ -255,20 +257,16 @@ def sweep3(
                         vpar = vx * ex + vy * ey
                         vperp = abs(vy * ex - vx * ey)
                         value, alpha = _interp(
-                            w_up, rho1, vpar, vperp, r, q, du, nu, vg, dv, n1, n2, slope, i, j, k
+                            w, rho1, vpar, vperp, r, q, du, nu, vg, dv, n1, n2, slope, i, j, k
                         )
-                        a_up[a, e] = step_cost + decay * (value - alpha * self_up)
-                        b_up[a, e] = decay * alpha
-                        value, alpha = _interp(
-                            w_lo, rho1, vpar, vperp, r, q, du, nu, vg, dv, n1, n2, slope, i, j, k
-                        )
-                        a_lo[a, e] = step_cost + decay * (value - alpha * self_lo)
-                        b_lo[a, e] = decay * alpha
-                up, lo, change = _close_node(a_up, b_up, a_lo, b_lo, self_up, self_lo)
+                        a_mat[a, e] = step_cost + decay * (value - alpha * own)
+                        b_mat[a, e] = decay * alpha
+                new = _solve_node(a_mat, b_mat, own, upper)
+                # The change measured in time: dT = dW / (1 - W).
+                change = abs(new - own) / max(1.0 - max(new, own), 1e-300)
                 if change > worst:
                     worst = change
-                w_up[i, j, k] = up
-                w_lo[i, j, k] = lo
+                w[i, j, k] = new
     return worst
 
 

@@ -40,6 +40,7 @@ import importlib
 import math
 import time
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -592,13 +593,21 @@ def solve_grid(
     # The kernel measures time in units of tau (the Kruzkov transform's unit).
     slope = 1.0 / ((params.pursuer_max_speed - params.evader_max_speed) * tau)
 
-    def sweep(k: int) -> float:
+    def game(w: npt.NDArray[np.float64], k: int, upper: bool) -> float:
         return kernels.sweep3(
-            w_up, w_lo, disp, vnew, evader_step, rho, r, stretch, empty.du, vg, dv, h / tau,
-            slope, _SWEEP_ORDERS[k % len(_SWEEP_ORDERS)],
+            w, disp, vnew, evader_step, rho, r, stretch, empty.du, vg, dv, h / tau, slope,
+            _SWEEP_ORDERS[k % len(_SWEEP_ORDERS)], upper,
         )  # fmt: skip
 
-    sweeps, residual, seconds = _iterate(sweep, tau, tol, max_sweeps, time_limit, verbose, "")
+    # The upper and the lower game never read each other's values: one thread each (the kernel
+    # releases the GIL), the same floats as one after the other.
+    with ThreadPoolExecutor(2) as pool:
+
+        def sweep(k: int) -> float:
+            lower = pool.submit(game, w_lo, k, False)
+            return max(game(w_up, k, True), lower.result())
+
+        sweeps, residual, seconds = _iterate(sweep, tau, tol, max_sweeps, time_limit, verbose, "")
     upper, lower = _times(w_up, tau), _times(w_lo, tau)
     return HJIGrid(
         params, n_rho, n_speed, rho_max, stretch, h, n_thrust, n_evader, upper, lower, sweeps,
