@@ -189,6 +189,15 @@ def _fmt(x: float) -> str:
     return "inf" if math.isinf(x) else f"{x:.3f}"
 
 
+def feedback_estimate(states: FloatArray, params: GameParams) -> FloatArray:
+    """``W`` of :func:`baselines.truth.game_value` per state: its estimate where it has one,
+    else its proved lower bound."""
+    from baselines.truth import game_value
+
+    gv = game_value(states, params)
+    return np.atleast_1d(np.where(np.isfinite(gv.value), gv.value, gv.lower))
+
+
 def study_states(n: int, seed: int = 0) -> list[tuple[str, GameParams, FloatArray]]:
     """The closed-loop study's initial states: ``n // 2`` from the default distribution
     (:func:`baselines.exploit.random_states`: P at the origin with speed uniform in [0, v̄P]
@@ -248,13 +257,17 @@ def _suite_table(
     max_time: float,
     radius_aware: bool = False,
 ) -> None:
-    print(f"max (median) T / V(x0) against each evader kind; dt {dt:g}, max_time {max_time:g} s")
+    print(
+        f"max (median) T / W against each evader kind; dt {dt:g}, max_time {max_time:g} s; W: "
+        "the feedback value of baselines.truth.game_value (an HJI grid's midpoint or exact), its "
+        "proved lower bound where neither is known (T / W then overstates)"
+    )
     kinds = (*SUITE, LEARNED) if LEARNED_EVADER.is_file() else SUITE
     kinds = (*kinds, RADIUS_AWARE_NASH) if radius_aware else kinds
     print("| states | pursuer | " + " | ".join(kinds) + " |")
     print("|---|---|" + "---|" * len(kinds))
     for label, params, states in cases:
-        value = np.atleast_1d(solve(states, params.replace(capture_radius=0.0)).capture_time)
+        value = feedback_estimate(states, params)
         for pursuer in pursuers:
             times = suite_capture_times(pursuer, states, params, dt, max_time, kinds)
             cells = []
@@ -286,10 +299,10 @@ def _side_step_table(
     (:func:`baselines.guarantee.evasion_margin`) along the way against ``min(F(0), floor)``,
     ``floor = v̄E²/(2 āP) - r`` (negative at or above the side-step radius: no protection)."""
     print(f"side-step evader; dt {dt:g}, max_time {max_time:g} s")
-    print("| states | pursuer | captured | T / V(x0) (max) | lowest margin - min(F(0), floor) |")
+    print("| states | pursuer | captured | T / W (max) | lowest margin - min(F(0), floor) |")
     print("|---|---|---|---|---|")
     for label, params, states in cases:
-        value = np.atleast_1d(solve(states, params.replace(capture_radius=0.0)).capture_time)
+        value = feedback_estimate(states, params)
         floor = side_step_radius(params) - params.capture_radius
         start = np.minimum(np.atleast_1d(evasion_margin(states, params)[0]), floor)
         for pursuer in pursuers:
@@ -376,7 +389,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--suite-states", type=int, default=8, help="random states (suite)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--dt", type=float, default=0.01)
-    parser.add_argument("--capture-radius", type=float, default=0.01)
+    parser.add_argument("--capture-radius", type=float, default=GameParams().capture_radius)
     parser.add_argument("--max-time", type=float, default=30.0)
     parser.add_argument("--pursuers", nargs="*", default=["nash", "nash_paper"])
     parser.add_argument(

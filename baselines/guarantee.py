@@ -71,8 +71,8 @@ FloatArray = npt.NDArray[np.float64]
 def side_step_radius(params: GameParams) -> float:
     """``v̄E² / (2 āP)``: the smallest capture radius at which :func:`guaranteed_capture_time` can
     be finite for every time-to-go (the miss an end-game side-step opens that full thrust cannot
-    close)."""
-    return params.evader_max_speed**2 / (2.0 * params.pursuer_max_accel)
+    close); :attr:`pe_env.GameParams.side_step_radius`."""
+    return params.side_step_radius
 
 
 def _batch(states: npt.ArrayLike) -> tuple[FloatArray, bool]:
@@ -230,7 +230,7 @@ def straight_line_lower_bound(
 
 
 def feedback_value_bounds(
-    states: npt.ArrayLike, params: GameParams
+    states: npt.ArrayLike, params: GameParams, straight_line: npt.ArrayLike | None = None
 ) -> tuple[float | FloatArray, float | FloatArray]:
     """Bounds on the value of the game with feedback on both sides, proved, with no grid.
 
@@ -254,6 +254,8 @@ def feedback_value_bounds(
     Args:
         states: (6,) or (N, 6) raw states, finite.
         params: the game.
+        straight_line: ``V_r`` of the states where the caller has it already
+            (``solve(states, params).capture_time``).
 
     Returns:
         ``(lower, upper)`` in seconds, floats for a (6,) state or (N,) arrays; ``upper`` is
@@ -261,7 +263,9 @@ def feedback_value_bounds(
         below the side-step radius; wherever the pursuer would need to pass its cap).
     """
     x, single = _batch(states)
-    lower = np.atleast_1d(np.asarray(solve(x, params).capture_time, dtype=np.float64))
+    if straight_line is None:
+        straight_line = solve(x, params).capture_time
+    lower = np.array(np.atleast_1d(straight_line), dtype=np.float64)
     upper = np.atleast_1d(guaranteed_capture_time(x, params))
     speed = np.hypot(x[:, 2], x[:, 3])
     capped = speed + params.pursuer_max_accel * lower > params.pursuer_max_speed

@@ -50,7 +50,7 @@ import numpy.typing as npt
 from baselines.numerics import golden_min
 from baselines.policies import first_reach, limit_norm
 from pe_env.dynamics import pursuer_motion
-from pe_env.params import SCENARIOS, GameParams
+from pe_env.params import SCENARIOS, GameParams, quiet_construction
 from pe_env.policy import as_state_batch
 
 __all__ = [
@@ -60,6 +60,8 @@ __all__ = [
     "HJIPursuer",
     "cached_grids",
     "feedback_value",
+    "grid_for",
+    "grid_range",
     "load_grid",
     "min_time_to_disk",
     "reduce_states",
@@ -212,8 +214,10 @@ def load_grid(path: str | Path) -> HJIGrid:
         n_rho, n_speed, n_thrust, n_evader = (int(x) for x in data["shape"])
         rho_max, stretch, h = (float(x) for x in data["geometry"])
         sweeps, residual, seconds = data["stats"]
+        with quiet_construction():  # a shipped grid's game (radius 0.1 among them): no warning
+            grid_params = GameParams(a, vmax, ve, r)
         return HJIGrid(
-            params=GameParams(a, vmax, ve, r),
+            params=grid_params,
             n_rho=n_rho,
             n_speed=n_speed,
             rho_max=rho_max,
@@ -242,6 +246,18 @@ def cached_grids() -> list[HJIGrid]:
     return out
 
 
+def grid_for(params: GameParams) -> HJIGrid | None:
+    """The shipped grid that serves ``params`` (same :func:`similarity_key`, the largest if
+    several), or None."""
+    grids = [g for g in cached_grids() if _same_key(g.params, params)]
+    return max(grids, key=lambda g: g.upper.size) if grids else None
+
+
+def grid_range(grid: HJIGrid, params: GameParams) -> float:
+    """The largest distance (in ``params``' units) at which ``grid`` serves ``params``."""
+    return grid.rho_max / _Scale.between(params, grid).length
+
+
 def _grid_for(params: GameParams, grid: HJIGrid | None) -> HJIGrid:
     if grid is not None:
         if not _same_key(grid.params, params):
@@ -251,8 +267,8 @@ def _grid_for(params: GameParams, grid: HJIGrid | None) -> HJIGrid:
                 f"{similarity_key(params)}): v̄E/v̄P and r āP/v̄P² must match"
             )
         return grid
-    grids = [g for g in cached_grids() if _same_key(g.params, params)]
-    if not grids:
+    found = grid_for(params)
+    if found is None:
         have = ", ".join(
             f"(v̄E/v̄P={k[0]:g}, r āP/v̄P²={k[1]:g})"
             for k in (similarity_key(g.params) for g in cached_grids())
@@ -264,7 +280,7 @@ def _grid_for(params: GameParams, grid: HJIGrid | None) -> HJIGrid:
             f"{params.pursuer_max_speed:g} --evader-speed {params.evader_max_speed:g} --radius "
             f"{params.capture_radius:g} --out baselines/data/hji_<name>.npz, or pass grid=..."
         )
-    return max(grids, key=lambda g: g.upper.size)
+    return found
 
 
 @dataclass(frozen=True)
@@ -923,7 +939,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     s.add_argument("--accel", type=float, default=1.0)
     s.add_argument("--speed", type=float, default=2.0)
     s.add_argument("--evader-speed", type=float, default=0.5)
-    s.add_argument("--radius", type=float, default=0.1)
+    s.add_argument("--radius", type=float, default=GameParams().capture_radius)
     s.add_argument("--n-rho", type=int, default=100)
     s.add_argument("--n-speed", type=int, default=16)
     s.add_argument("--h", type=float, default=0.05)
@@ -938,7 +954,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     s.set_defaults(func=_cmd_solve)
     st = sub.add_parser("study", help="refinement study at a scenario's initial state")
     st.add_argument("--scenario", choices=sorted(SCENARIOS), default="II")
-    st.add_argument("--radius", type=float, default=0.1)
+    st.add_argument("--radius", type=float, default=GameParams().capture_radius)
     st.add_argument(
         "--pursuer-speed",
         type=float,
@@ -964,7 +980,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     c.add_argument("--scenarios", nargs="*", default=["I", "II"], choices=sorted(SCENARIOS))
     c.add_argument("--random", type=int, default=3)
     c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--radius", type=float, default=0.1)
+    c.add_argument("--radius", type=float, default=GameParams().capture_radius)
     c.add_argument("--dt", type=float, default=0.02)
     c.add_argument("--max-time", type=float, default=30.0)
     c.add_argument("--refine", type=int, default=1)

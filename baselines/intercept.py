@@ -43,7 +43,7 @@ _CAUGHT_RTOL = 1e-9
 _TIME_GRID = np.union1d(np.linspace(0.0, 1.0, _N_TIME + 1)[1:], np.geomspace(1e-3, 1.0, _N_GEOM))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _gap(t, d0x, d0y, rx, ry, vsx, vsy, spare, a, unit_time, slope):
     """``āP (m t - m²/2) - |q|`` at time t and, with ``slope``, its derivative in t."""
     qx = d0x + rx * t
@@ -69,7 +69,7 @@ def _gap(t, d0x, d0y, rx, ry, vsx, vsy, spare, a, unit_time, slope):
     return g, dg - along
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _reach_one(d0x, d0y, wx, wy, vpx, vpy, a, vmax, grid):
     """The first contact time (see the module docstring) of one row."""
     dist = math.hypot(d0x, d0y)
@@ -112,7 +112,7 @@ def _reach_one(d0x, d0y, wx, wy, vpx, vpy, a, vmax, grid):
     return hi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _newton(lo, hi, f_lo, f_hi, d0x, d0y, rx, ry, vsx, vsy, spare, a, unit_time):
     """The root of the gap in ``(lo, hi]`` (``f_lo < 0 <= f_hi``) to ``_XTOL (1 + t)``: Newton
     from the secant point; a step that leaves the bracket, or is not half the one before, is
@@ -168,7 +168,7 @@ def _newton(lo, hi, f_lo, f_hi, d0x, d0y, rx, ry, vsx, vsy, spare, a, unit_time)
     return hi
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _reach_rows(states, w, a, vmax, radius, grid, out_t, out_h, lo, hi):
     for i in range(lo, hi):
         d0x = states[i, 4] - states[i, 0]

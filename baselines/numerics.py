@@ -43,7 +43,7 @@ DOUBLE_ROOT_TOL = 1e-14
 NAN = math.nan
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cubic_real_roots(b, c, d):
     """Real roots of ``t³ + b t² + c t + d = 0``: a tuple of three floats, NaN where not real.
 
@@ -75,7 +75,7 @@ def cubic_real_roots(b, c, d):
     return r0, r1, r2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _cubic_polish(t, b, c, d):
     for _ in range(2):
         f = ((t + b) * t + c) * t + d
@@ -86,7 +86,7 @@ def _cubic_polish(t, b, c, d):
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sort4(r):
     """Sort a length-4 array in place, NaN last (as ``np.sort``)."""
     n = 0
@@ -105,17 +105,17 @@ def _sort4(r):
         r[i] = NAN
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _qf(t, c3, c2, c1, c0):
     return (((-0.25 * t + c3) * t + c2) * t + c1) * t + c0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _qscale(t, s3, s2, s1, s0):
     return (((0.25 * t + s3) * t + s2) * t + s1) * t + s0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _quartic_piece(a, b, fa, fb, c3, c2, c1, c0):
     """The root of the quartic in the monotone bracket ``[a, b]`` (``fa fb < 0``).
 
@@ -167,7 +167,7 @@ def _quartic_piece(a, b, fa, fb, c3, c2, c1, c0):
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quartic_roots(c0, c1, c2, c3, hi, out):
     """Roots in ``(0, hi]`` of ``f(t) = -t⁴/4 + c3 t³ + c2 t² + c1 t + c0``, written to ``out``
     (length 4), sorted, NaN-padded (module docstring)."""
@@ -215,7 +215,7 @@ def quartic_roots(c0, c1, c2, c3, hi, out):
     _sort4(out)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _quartic_rows(c0, c1, c2, c3, hi, out, lo_row, hi_row):
     for i in range(lo_row, hi_row):
         quartic_roots(c0[i], c1[i], c2[i], c3[i], hi[i], out[i])

@@ -239,6 +239,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--markdown", action="store_true", help="print a markdown table")
     parser.add_argument("--figures", type=Path, default=None, help="save Figs. 2-4 here (PNG)")
     args = parser.parse_args(argv)
+    if not all(dt > 0 and math.isfinite(dt) for dt in args.dt):
+        raise SystemExit(f"--dt must be positive numbers, got {args.dt}")
+    if not (args.capture_radius >= 0 and args.max_time > 0):
+        raise SystemExit("--capture-radius must be >= 0 and --max-time positive")
     rows = table_rows(args.scenarios, args.dt, args.capture_radius, args.max_time)
     print(
         f"Table I in the environment (capture radius {args.capture_radius:g}; "

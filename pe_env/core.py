@@ -26,9 +26,11 @@ the same game, which ``tests/test_vector_env.py`` checks.
 
 from __future__ import annotations
 
+import difflib
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -258,15 +260,22 @@ def sample_initial_states(
     return initial_states(rng.random((n, INITIAL_STATE_DRAWS)), params, initial_distance)
 
 
+def _real_array(value: npt.ArrayLike, what: str) -> FloatArray:
+    """``value`` as float64, or ``ValueError(what, got ...)`` if it is not an array of real numbers
+    (strings, objects, ragged lists, complex numbers, None)."""
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{what}, got {value!r}") from error
+    if raw.dtype.kind not in "biuf":
+        raise ValueError(f"{what}, got {value!r} (dtype {raw.dtype})")
+    return raw.astype(np.float64, copy=False)
+
+
 def validate_action(action: npt.ArrayLike, agent: str) -> FloatArray:
     """The action as a float64 (2,) array; ``ValueError`` naming ``agent`` if it is not a finite
-    2-vector."""
-    try:
-        array = np.asarray(action, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise ValueError(
-            f"{agent} action must be a finite 2-vector of numbers, got {action!r}"
-        ) from error
+    2-vector of real numbers (a complex one is refused, not cast)."""
+    array = _real_array(action, f"{agent} action must be a finite 2-vector of numbers")
     if array.shape != (2,):
         raise ValueError(f"{agent} action must have shape (2,), got shape {array.shape}")
     if not np.all(np.isfinite(array)):
@@ -292,12 +301,7 @@ def action_components(action: npt.ArrayLike, agent: str) -> tuple[float, float]:
 def validate_actions(actions: npt.ArrayLike, n: int, agent: str) -> FloatArray:
     """A batch of actions as a float64 (n, 2) array; ``ValueError`` naming ``agent`` and the first
     bad row if it is not ``n`` finite 2-vectors."""
-    try:
-        array = np.asarray(actions, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise ValueError(
-            f"{agent} actions must be an ({n}, 2) array of finite numbers, got {actions!r}"
-        ) from error
+    array = _real_array(actions, f"{agent} actions must be an ({n}, 2) array of finite numbers")
     if array.shape != (n, 2):
         raise ValueError(f"{agent} actions must have shape ({n}, 2), got shape {array.shape}")
     if not np.isfinite(array).all():
@@ -531,3 +535,50 @@ def is_truncated(
     """
     # For booleans ``a > b`` is ``a and not b``, on Python bools and bool arrays alike.
     return (steps >= max_steps) > captured
+
+
+def check_options(options: Mapping[str, Any] | None, known: tuple[str, ...]) -> dict[str, Any]:
+    """``options`` as a dict; ``ValueError`` for a key that is a misspelling of a known one
+    (``"State"``, ``"states"``, ``"senario"``: a typo would otherwise start a random episode
+    silently), listing the known ones. Other keys pass: PettingZoo's API test resets with an
+    arbitrary ``options={"options": 1}``."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
+    for key in options:
+        if key in known or not isinstance(key, str):
+            continue
+        close = difflib.get_close_matches(key.lower(), known, n=1, cutoff=0.6)
+        if close:
+            raise ValueError(
+                f"unknown reset option {key!r} (did you mean {close[0]!r}?): the known options "
+                f"are {list(known)}"
+            )
+    return dict(options)
+
+
+# The longest step, in natural time units v̄P/āP, over which the closed form keeps its accuracy
+# (a step of 1e16 s at the default bounds puts the capture inside it at time 0).
+MAX_STEP = 1e6
+
+
+def check_dt(dt: float, params: GameParams) -> None:
+    """``ValueError`` unless ``0 < dt <= MAX_STEP v̄P/āP``."""
+    limit = MAX_STEP * params.pursuer_max_speed / params.pursuer_max_accel
+    if not (dt > 0.0 and dt <= limit):
+        raise ValueError(
+            f"dt ({dt:g}) must be in (0, {limit:g}]: {MAX_STEP:g} natural time units v̄P/āP, "
+            f"beyond which one closed-form step loses its float64 accuracy"
+        )
+
+
+def check_playable(params: GameParams) -> None:
+    """``ValueError`` for a game an environment or a rollout cannot play: point capture (radius
+    0), which discrete steps never observe (an episode would never end). The solver takes it."""
+    if params.capture_radius <= 0.0:
+        raise ValueError(
+            "capture_radius 0 is the paper's point capture, which a discrete-time game never "
+            "observes (an episode would not end): give the env or rollout a positive radius, e.g. "
+            "SCENARIOS['II'].params.replace(capture_radius=0.2) (baselines.nash.solve takes 0)"
+        )

@@ -1,4 +1,4 @@
-"""The pursuit-evasion game as a PettingZoo parallel environment (``pursuit_evasion_v0``)."""
+"""The pursuit-evasion game as a PettingZoo parallel environment (``pursuit_evasion_v1``)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,10 @@ from pettingzoo import ParallelEnv
 from pe_env import core
 from pe_env.params import SCENARIOS, GameParams, Scenario
 
-__all__ = ["PursuitEvasionParallelEnv", "parallel_env"]
+__all__ = ["RESET_OPTIONS", "PursuitEvasionParallelEnv", "parallel_env"]
+
+# The keys ``reset(options=...)`` knows.
+RESET_OPTIONS = ("state", "scenario")
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -36,7 +39,9 @@ class PursuitEvasionParallelEnv(ParallelEnv):
     Each step holds both actions constant for ``dt`` and integrates the game exactly
     (:func:`pe_env.dynamics.step`), including the speed cap and the continuous time of first
     contact, the first instant the distance is at most ``capture_radius``. The paper's point
-    capture (radius 0) is unobservable in discrete time, hence a positive radius (0.1 by default).
+    capture (radius 0) is unobservable in discrete time, hence a positive radius: 0.2 by default,
+    above the side-step radius ``v̄E²/(2 āP)`` (0.125 for the default bounds) below which an
+    evader avoids capture for ever (:attr:`pe_env.GameParams.side_step_radius`).
 
     ## Action Space
 
@@ -98,7 +103,8 @@ class PursuitEvasionParallelEnv(ParallelEnv):
       (``v̄_P`` at most the env's); otherwise build the env with ``scenario="I"``. With both
       options, the given state is played under the scenario's bounds.
 
-    Other option keys are ignored.
+    A key that misspells one of these (``"State"``, ``"scenarios"``) is a ``ValueError`` listing
+    the known ones; other keys are ignored (PettingZoo's API test passes arbitrary ones).
 
     ## Episode End
 
@@ -122,7 +128,7 @@ class PursuitEvasionParallelEnv(ParallelEnv):
     ```
 
     * ``params``: :class:`pe_env.GameParams` (default ``GameParams()``: Scenario II's bounds,
-      capture radius 0.1).
+      capture radius 0.2).
     * ``scenario``: ``"I"``, ``"II"`` or a :class:`pe_env.Scenario`: use its bounds (with
       ``params``' capture radius) and start every episode at its initial state by default.
     * ``dt``: the control period (default 0.01).
@@ -135,11 +141,14 @@ class PursuitEvasionParallelEnv(ParallelEnv):
 
     ## Version History
 
+    * v1: the default capture radius is 0.2 (was 0.1, below the default bounds' side-step
+      radius 0.125, where the feedback game has no finite value). ``pursuit_evasion_v0`` keeps
+      0.1 for one release.
     * v0: initial version.
     """
 
     metadata: ClassVar[dict[str, Any]] = {
-        "name": "pursuit_evasion_v0",
+        "name": "pursuit_evasion_v1",
         "render_modes": ["human", "rgb_array"],
         "render_fps": 100,
         "is_parallelizable": True,
@@ -166,9 +175,11 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         self.scenario = None if scenario is None else _scenario(scenario)
         if self.scenario is not None:
             params = self.scenario.params.replace(capture_radius=params.capture_radius)
+        core.check_playable(params)
         for name, value in (("dt", dt), ("max_time", max_time)):
             if not (_is_real(value) and np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        core.check_dt(dt, params)
         low, high = np.asarray(initial_distance, dtype=np.float64).reshape(2)
         if not (np.isfinite(high) and params.capture_radius < low <= high):
             raise ValueError(
@@ -271,9 +282,9 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[dict[str, npt.NDArray[np.float32]], dict[str, dict[str, Any]]]:
         """Start an episode; see "Starting State" in the class docstring for the options."""
+        options = core.check_options(options, RESET_OPTIONS)
         if seed is not None:
             self._np_random, _ = seeding.np_random(seed)
-        options = dict(options or {})
         params = self._base_params
         state: npt.ArrayLike | None = None
         if self.scenario is not None:
@@ -325,7 +336,9 @@ class PursuitEvasionParallelEnv(ParallelEnv):
             if self._state is None:
                 raise RuntimeError("call reset() before step()")
             raise RuntimeError("the episode is over (capture or time limit): call reset()")
-        if len(actions) != 2 or "pursuer" not in actions or "evader" not in actions:
+        if type(actions) is not dict or len(actions) != 2:
+            _check_agents(actions)
+        elif "pursuer" not in actions or "evader" not in actions:
             _check_agents(actions)
         pursuer_action = core.action_components(actions["pursuer"], "pursuer")
         evader_action = core.action_components(actions["evader"], "evader")
@@ -409,7 +422,13 @@ class PursuitEvasionParallelEnv(ParallelEnv):
 
 
 def _check_agents(actions: Mapping[str, npt.ArrayLike]) -> None:
-    """``ValueError`` unless ``actions`` has exactly one action for each agent."""
+    """``TypeError`` unless ``actions`` is a mapping, ``ValueError`` unless it has exactly one
+    action for each agent."""
+    if not isinstance(actions, Mapping):
+        raise TypeError(
+            f"step() takes a dict of actions keyed by agent ({', '.join(core.AGENTS)}), got "
+            f"{type(actions).__name__}: {actions!r}"
+        )
     unknown = set(actions) - set(core.AGENTS)
     if unknown:
         raise ValueError(f"actions for unknown agents {sorted(unknown)}: agents are {core.AGENTS}")

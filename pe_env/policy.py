@@ -17,6 +17,9 @@ name                  pursuer                          evader
 ``"side_step"``       --                               ``SideStepEvader``
 ``"guidance"``        ``InterceptGuidance``            --
 ``"nash_paper"``      ``PaperNashPursuer``             ``NashEvader``
+``"nash_governed"``   ``GovernedNashPursuer``          --
+``"hji"``             ``HJIPursuer``                   ``HJIEvader``
+``"expert"``          ``ExpertPursuer``                ``ExpertEvader``
 ====================  ===============================  ===============================
 
 ``"nash_paper_open_loop"`` is an alias of ``"nash_open_loop"``. All but the first two are
@@ -219,7 +222,8 @@ def make_policy(
     registered name's factory called as ``factory(params, **kwargs)``.
 
     The keyword arguments (e.g. ``seed`` for "random") are for the factory; a policy object is
-    returned as is and they are ignored. ``dt`` (the env's control period, which the envs and
+    returned as is and they are ignored, after a check that a ``role`` attribute it has (the
+    baselines' policies have one) is ``role``. ``dt`` (the env's control period, which the envs and
     :func:`pe_env.rollout.rollout` pass) is only an offer: a factory whose signature takes no
     ``dt`` is called without it.
     """
@@ -236,6 +240,12 @@ def make_policy(
                 f"a {role} policy must be a registered name ({', '.join(registered_opponents())}) "
                 f"or an object with act(states) and reset(states, mask=None) methods, got "
                 f"{name_or_policy!r}"
+            )
+        plays = getattr(name_or_policy, "role", None)
+        if plays in _ROLES and plays != role:
+            raise ValueError(
+                f"{name_or_policy!r} is a {plays} policy (its role attribute), so it cannot play "
+                f"the {role}"
             )
         return name_or_policy
     if name_or_policy not in _REGISTRY:
@@ -290,3 +300,4 @@ register_opponent("pure_evasion", None, "baselines.policies:PureEvasion")
 register_opponent("side_step", None, "baselines.policies:SideStepEvader")
 register_opponent("guidance", "baselines.guidance:InterceptGuidance", None)
 register_opponent("hji", "baselines.hji:HJIPursuer", "baselines.hji:HJIEvader")
+register_opponent("expert", "baselines.experts:ExpertPursuer", "baselines.experts:ExpertEvader")

@@ -106,7 +106,7 @@ class Renderer:
             return np.transpose(pygame.surfarray.array3d(surface), (1, 0, 2)).copy()
         if self._window is None:
             pygame.display.init()
-            pygame.display.set_caption("pursuit_evasion_v0")
+            pygame.display.set_caption("pursuit_evasion_v1")
             self._window = pygame.display.set_mode((self.size, self.size))
             self._clock = pygame.time.Clock()
         pygame.event.pump()

@@ -1,7 +1,8 @@
 """Gymnasium single-agent views of the game: one role learns, the other is a fixed policy.
 
-``pe_env/Pursuer-v0`` (:class:`PursuerEnv`) and ``pe_env/Evader-v0`` (:class:`EvaderEnv`) are
-registered on ``import pe_env``.
+``pe_env/Pursuer-v1`` (:class:`PursuerEnv`) and ``pe_env/Evader-v1`` (:class:`EvaderEnv`) are
+registered on ``import pe_env``; ``-v0`` (:class:`PursuerEnvV0`, :class:`EvaderEnvV0`) keeps the
+previous default game for one release.
 """
 
 from __future__ import annotations
@@ -15,10 +16,10 @@ import numpy.typing as npt
 
 from pe_env.core import action_components
 from pe_env.parallel_env import PursuitEvasionParallelEnv
-from pe_env.params import GameParams
+from pe_env.params import GameParams, env_default_params
 from pe_env.policy import Policy, make_policy
 
-__all__ = ["EvaderEnv", "PursuerEnv", "RoleEnv"]
+__all__ = ["EvaderEnv", "EvaderEnvV0", "PursuerEnv", "PursuerEnvV0", "RoleEnv"]
 
 FloatArray = npt.NDArray[np.float64]
 Role = Literal["pursuer", "evader"]
@@ -26,7 +27,7 @@ _OTHER: dict[str, Role] = {"pursuer": "evader", "evader": "pursuer"}
 
 
 class RoleEnv(gym.Env):
-    """One role of ``pursuit_evasion_v0`` against a fixed ``opponent``, as a Gymnasium env.
+    """One role of ``pursuit_evasion_v1`` against a fixed ``opponent``, as a Gymnasium env.
 
     ## Description
 
@@ -73,7 +74,7 @@ class RoleEnv(gym.Env):
     ```python
     import gymnasium as gym
     import pe_env
-    env = gym.make("pe_env/Pursuer-v0", opponent="nash", params=pe_env.GameParams())
+    env = gym.make("pe_env/Pursuer-v1", opponent="nash", params=pe_env.GameParams())
     ```
 
     * ``role``: "pursuer" or "evader" (fixed by ``PursuerEnv``/``EvaderEnv``).
@@ -88,6 +89,9 @@ class RoleEnv(gym.Env):
 
     ## Version History
 
+    * v1: the default capture radius is 0.2 (was 0.1, below the default bounds' side-step
+      radius 0.125: an evader can avoid capture for ever there, so the feedback game has no
+      finite value). ``-v0`` keeps 0.1 for one release.
     * v0: initial version.
     """
 
@@ -175,7 +179,7 @@ class RoleEnv(gym.Env):
 
 
 class PursuerEnv(RoleEnv):
-    """``pe_env/Pursuer-v0``: learn the pursuer against ``opponent`` (an evader policy); see
+    """``pe_env/Pursuer-v1``: learn the pursuer against ``opponent`` (an evader policy); see
     :class:`RoleEnv`."""
 
     def __init__(self, opponent: str | Policy = "straight", **kwargs: Any) -> None:
@@ -183,8 +187,29 @@ class PursuerEnv(RoleEnv):
 
 
 class EvaderEnv(RoleEnv):
-    """``pe_env/Evader-v0``: learn the evader against ``opponent`` (a pursuer policy); see
+    """``pe_env/Evader-v1``: learn the evader against ``opponent`` (a pursuer policy); see
     :class:`RoleEnv`."""
 
     def __init__(self, opponent: str | Policy = "straight", **kwargs: Any) -> None:
         super().__init__("evader", opponent, **kwargs)
+
+
+def _v0(kwargs: dict[str, Any]) -> dict[str, Any]:
+    if kwargs.get("params") is None:
+        kwargs["params"] = env_default_params("v0")
+    return kwargs
+
+
+class PursuerEnvV0(PursuerEnv):
+    """``pe_env/Pursuer-v0``: :class:`PursuerEnv` with the v0 default game (capture radius 0.1,
+    below the side-step radius), kept for one release."""
+
+    def __init__(self, opponent: str | Policy = "straight", **kwargs: Any) -> None:
+        super().__init__(opponent, **_v0(kwargs))
+
+
+class EvaderEnvV0(EvaderEnv):
+    """``pe_env/Evader-v0``: :class:`EvaderEnv` with the v0 default game, kept for one release."""
+
+    def __init__(self, opponent: str | Policy = "straight", **kwargs: Any) -> None:
+        super().__init__(opponent, **_v0(kwargs))

@@ -155,6 +155,8 @@ def batch_rollout(
         raise ValueError(f"dt must be a positive finite number, got {dt!r}")
     if not (np.isfinite(max_time) and max_time > 0.0):
         raise ValueError(f"max_time must be a positive finite number, got {max_time!r}")
+    core.check_dt(dt, params)
+    core.check_playable(params)
     batch = np.asarray(initial_states, dtype=np.float64)
     if batch.ndim == 1:
         batch = batch[None]

@@ -29,7 +29,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from pe_env import core
-from pe_env.params import GameParams
+from pe_env.params import GameParams, env_default_params
 from pe_env.policy import Policy
 from pe_env.role_env import _OTHER, Role, RoleEnv
 
@@ -126,11 +126,22 @@ class GameBatch:
         ``RoleEnv.reset(seed=seeds[i])`` does), and a seedable opponent from ``seeds[0]``."""
         if len(seeds) != self.num_envs:
             raise ValueError(f"need {self.num_envs} seeds (one per env), got {len(seeds)}")
+        self.seed_envs(seeds)
+        if seeds[0] is not None:
+            self.seed_opponent(seeds[0])
+
+    def seed_envs(self, seeds: Sequence[int | None]) -> None:
+        """Restart env ``i``'s generator from ``seeds[i]`` where it is not None."""
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"need {self.num_envs} seeds (one per env), got {len(seeds)}")
         for i, seed in enumerate(seeds):
             if seed is not None:
                 self._rngs[i], _ = seeding.np_random(int(seed))
-        if seeds[0] is not None and callable(getattr(self.opponent, "seed", None)):
-            self.opponent.seed(np.random.SeedSequence(int(seeds[0])).spawn(1)[0])
+
+    def seed_opponent(self, seed: int) -> None:
+        """Seed a seedable opponent (a child of ``seed``, as a role env does)."""
+        if callable(getattr(self.opponent, "seed", None)):
+            self.opponent.seed(np.random.SeedSequence(int(seed)).spawn(1)[0])
 
     @property
     def np_random(self) -> tuple[np.random.Generator, ...]:
@@ -317,7 +328,9 @@ class PursuitEvasionVectorEnv(gym.vector.VectorEnv):
 
     ``reset(seed=s)`` seeds env ``i`` with ``s + i`` (a list gives one seed per env), exactly as
     ``RoleEnv.reset(seed=s + i)``: each env has its own generator, continued by its automatic
-    resets. Seeding costs about 20 µs per env (a generator each).
+    resets. With ``options={"reset_mask": mask}`` only the masked envs are re-seeded (env ``i``
+    still with ``s + i``); the others keep their generators, so the batch still equals ``N`` role
+    envs of which only those were reset with a seed. Seeding costs about 20 µs per env.
 
     ## Infos
 
@@ -376,7 +389,7 @@ class PursuitEvasionVectorEnv(gym.vector.VectorEnv):
         seed: int | Sequence[int | None] | None = None,
         options: Mapping[str, Any] | None = None,
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
-        options = dict(options or {})
+        options = core.check_options(options, ("state", "reset_mask", "scenario"))
         _reject_scenario(options)
         rows = None
         mask = options.pop("reset_mask", None)
@@ -391,7 +404,18 @@ class PursuitEvasionVectorEnv(gym.vector.VectorEnv):
         if not self._started and rows is not None:
             raise RuntimeError("the first reset must reset every env (no reset_mask)")
         seeds = _seeds(seed, self.num_envs)
-        self.games.seed(seeds)
+        if rows is None:
+            self.games.seed(seeds)
+        else:
+            # Only the masked envs restart, so only they are re-seeded (env i with seed + i, as a
+            # role env reset with that seed); the others keep their generators. A seedable
+            # opponent is re-seeded from the first masked env's seed.
+            masked = [None] * self.num_envs
+            for i in rows:
+                masked[i] = seeds[i]
+            self.games.seed_envs(masked)
+            if masked[rows[0]] is not None:
+                self.games.seed_opponent(masked[rows[0]])
         self.games.reset_rows(rows, options.get("state"))
         if rows is None:
             self._ended[:] = False
@@ -453,13 +477,29 @@ class PursuitEvasionVectorEnv(gym.vector.VectorEnv):
 
 
 def make_pursuer_vector_env(num_envs: int = 1, **kwargs: Any) -> PursuitEvasionVectorEnv:
-    """``gymnasium.make_vec("pe_env/Pursuer-v0", num_envs)``: the pursuer's vector env."""
+    """``gymnasium.make_vec("pe_env/Pursuer-v1", num_envs)``: the pursuer's vector env."""
     return PursuitEvasionVectorEnv(num_envs, "pursuer", **kwargs)
 
 
 def make_evader_vector_env(num_envs: int = 1, **kwargs: Any) -> PursuitEvasionVectorEnv:
-    """``gymnasium.make_vec("pe_env/Evader-v0", num_envs)``: the evader's vector env."""
+    """``gymnasium.make_vec("pe_env/Evader-v1", num_envs)``: the evader's vector env."""
     return PursuitEvasionVectorEnv(num_envs, "evader", **kwargs)
+
+
+def _v0(kwargs: dict[str, Any]) -> dict[str, Any]:
+    if kwargs.get("params") is None:
+        kwargs["params"] = env_default_params("v0")
+    return kwargs
+
+
+def make_pursuer_vector_env_v0(num_envs: int = 1, **kwargs: Any) -> PursuitEvasionVectorEnv:
+    """``gymnasium.make_vec("pe_env/Pursuer-v0", num_envs)``: the v0 default game."""
+    return PursuitEvasionVectorEnv(num_envs, "pursuer", **_v0(kwargs))
+
+
+def make_evader_vector_env_v0(num_envs: int = 1, **kwargs: Any) -> PursuitEvasionVectorEnv:
+    """``gymnasium.make_vec("pe_env/Evader-v0", num_envs)``: the v0 default game."""
+    return PursuitEvasionVectorEnv(num_envs, "evader", **_v0(kwargs))
 
 
 def _sb3_vec_env_class() -> type:
@@ -496,6 +536,7 @@ def _sb3_vec_env_class() -> type:
             games = self.games
             games.seed(self._seeds)
             for options in self._options:
+                core.check_options(options, ("state", "scenario"))
                 _reject_scenario(options)
             states = None
             given = [i for i, options in enumerate(self._options) if "state" in options]

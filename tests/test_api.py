@@ -17,7 +17,7 @@ from pettingzoo.test.state_test import test_parallel_env as pettingzoo_state_tes
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import pe_env
-from pe_env import GameParams, pursuit_evasion_v0
+from pe_env import GameParams, pursuit_evasion_v1
 
 PARAMS = GameParams(capture_radius=0.05)
 
@@ -32,7 +32,7 @@ def _strict():
 def test_parallel_api_test():
     with warnings.catch_warnings():
         _strict()
-        parallel_api_test(pursuit_evasion_v0.parallel_env(params=PARAMS), num_cycles=1000)
+        parallel_api_test(pursuit_evasion_v1.parallel_env(params=PARAMS), num_cycles=1000)
         # Short episodes so that both episode ends are exercised.
         parallel_api_test(pe_env.parallel_env(params=PARAMS, dt=0.1, max_time=2.0), num_cycles=100)
 
@@ -46,11 +46,11 @@ def test_parallel_seed_test():
 def test_aec_api_test_and_seed_test():
     with warnings.catch_warnings():
         _strict()
-        api_test(pursuit_evasion_v0.env(params=PARAMS), num_cycles=1000)
+        api_test(pursuit_evasion_v1.env(params=PARAMS), num_cycles=1000)
         api_test(pe_env.env(params=PARAMS, dt=0.1, max_time=1.0), num_cycles=100)
         seed_test(lambda: pe_env.env(params=PARAMS), num_cycles=200)
-        raw = pursuit_evasion_v0.raw_env(params=PARAMS)
-        assert raw.metadata["name"] == "pursuit_evasion_v0"
+        raw = pursuit_evasion_v1.raw_env(params=PARAMS)
+        assert raw.metadata["name"] == "pursuit_evasion_v1"
 
 
 def test_pettingzoo_state_test():
@@ -59,7 +59,7 @@ def test_pettingzoo_state_test():
         pettingzoo_state_test(pe_env.parallel_env(params=PARAMS))
 
 
-@pytest.mark.parametrize("env_id", ["pe_env/Pursuer-v0", "pe_env/Evader-v0"])
+@pytest.mark.parametrize("env_id", ["pe_env/Pursuer-v1", "pe_env/Evader-v1"])
 @pytest.mark.parametrize("opponent", ["straight", "random"])
 def test_gymnasium_and_sb3_check_env(env_id, opponent):
     with warnings.catch_warnings():
@@ -70,7 +70,7 @@ def test_gymnasium_and_sb3_check_env(env_id, opponent):
         env.close()
 
 
-@pytest.mark.parametrize("env_id", ["pe_env:pe_env/Pursuer-v0", "pe_env/Evader-v0"])
+@pytest.mark.parametrize("env_id", ["pe_env:pe_env/Pursuer-v1", "pe_env/Evader-v1"])
 def test_gymnasium_make(env_id):
     env = gym.make(env_id)
     obs, _ = env.reset(seed=0)
@@ -87,7 +87,7 @@ def test_make_with_module_prefix_and_import_hygiene_in_a_fresh_interpreter():
     rendering library."""
     code = (
         "import sys, gymnasium\n"
-        "env = gymnasium.make('pe_env:pe_env/Pursuer-v0')\n"
+        "env = gymnasium.make('pe_env:pe_env/Pursuer-v1')\n"
         "env.reset(seed=0)\n"
         "bad = [m for m in ('pygame', 'matplotlib', 'torch') if m in sys.modules]\n"
         "assert not bad, bad\n"
@@ -114,7 +114,7 @@ def test_sb3_ppo_smoke_run():
     """A few PPO updates through Monitor and DummyVecEnv (infos carry None before capture)."""
     from stable_baselines3 import PPO
 
-    env = gym.make("pe_env/Evader-v0", opponent="straight", params=PARAMS, dt=0.1, max_time=3.0)
+    env = gym.make("pe_env/Evader-v1", opponent="straight", params=PARAMS, dt=0.1, max_time=3.0)
     model = PPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=1, device="cpu", seed=0)
     model.learn(128)
     action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)

@@ -59,13 +59,19 @@ def test_batch_rollout_records_and_freezes_captured_rows():
         ({"initial_states": np.zeros(6)}, "captured"),
         ({"dt": 0.0}, "dt"),
         ({"max_time": -1.0}, "max_time"),
+        ({"params": RANDOM_PARAMS}, "point capture"),  # radius 0: an episode would never end
     ],
 )
 def test_batch_rollout_rejects_bad_input(kwargs, match):
-    args = {"initial_states": SCENARIOS["II"].initial_state, "dt": DT, "max_time": 1.0}
+    args = {
+        "params": RANDOM_PARAMS.replace(capture_radius=0.2),
+        "initial_states": SCENARIOS["II"].initial_state,
+        "dt": DT,
+        "max_time": 1.0,
+    }
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
-        batch_rollout(RANDOM_PARAMS, "straight", "straight", **args)
+        batch_rollout(pursuer="straight", evader="straight", **args)
 
 
 def test_open_loop_nash_vs_nash_ends_at_the_value_from_100_random_states():
@@ -151,6 +157,7 @@ def test_paper_pursuer_re_planned_trails_pure_evasion_without_capture():
 def test_side_step_command_and_figure(capsys, tmp_path):
     """``--only side-step`` prints one row per (states, pursuer); the figure is a PNG."""
     argv = ["--only", "side-step", "--suite-states", "1", "--max-time", "2", "--pursuers", "nash"]
+    argv += ["--capture-radius", "0.1"]  # below the side-step radius 0.125
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "| Scenario I | nash | 0/1 | inf |" in out and "floor = " in out

@@ -367,7 +367,7 @@ def test_scenario_ii_start_plays_to_capture():
 
 def test_metadata_and_agents():
     penv = parallel_env()
-    assert penv.metadata["name"] == "pursuit_evasion_v0"
+    assert penv.metadata["name"] == "pursuit_evasion_v1"
     assert penv.metadata["is_parallelizable"] is True
     assert set(penv.metadata["render_modes"]) == {"human", "rgb_array"}
     assert penv.possible_agents == ["pursuer", "evader"]

@@ -101,7 +101,7 @@ def test_time_is_the_first_admissible_time_of_a_dense_scan(params, far, aimed):
 
 
 def test_short_horizon_below_the_side_step_radius_and_none_with_point_capture():
-    params = GameParams()  # āP 1, v̄E 0.5, r 0.1 < 0.125
+    params = GameParams(capture_radius=0.1)  # āP 1, v̄E 0.5, r 0.1 < 0.125
     assert side_step_radius(params) == pytest.approx(0.125)
     first_zero = (0.5 - math.sqrt(0.25 - 0.2)) / 1.0
     rng = np.random.default_rng(5)

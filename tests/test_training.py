@@ -4,6 +4,7 @@ signals, the corrupt-checkpoint error, and the evaluation rollout against pe_env
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 import signal
@@ -20,6 +21,7 @@ pytest.importorskip("stable_baselines3")
 
 from baselines.guidance import InterceptGuidance, intercept_point
 from baselines.nash import value
+from baselines.truth import game_value
 from pe_env import GameParams, core
 from pe_env.rollout import rollout
 from training import evaluate, train
@@ -82,7 +84,13 @@ def test_tiny_run_writes_everything(tiny_run: Path) -> None:
         "ckpt_0000003072.zip",
     ]
     for name in ("best.zip", "final.zip"):
-        assert load_ppo(tiny_run / name).num_timesteps > 0
+        model = load_ppo(tiny_run / name)
+        assert model.num_timesteps > 0
+        # the checkpoint records its role and game; the other role refuses it
+        assert model.pe_env["role"] == "pursuer"
+        assert model.pe_env["params"] == dataclasses.asdict(GameParams(capture_radius=0.2))
+        with pytest.raises(ValueError, match="trained as the pursuer"):
+            PPOPolicy(tiny_run / name, "evader")
     with open(tiny_run / "curve.csv") as f:
         rows = list(csv.DictReader(f))
     assert [int(r["timesteps"]) for r in rows] == [1024, 2048, 3072]
@@ -95,7 +103,7 @@ def test_tiny_run_writes_everything(tiny_run: Path) -> None:
 def test_shipped_models_load_against_default_envs() -> None:
     import gymnasium as gym
 
-    for role, env_id in (("pursuer", "pe_env/Pursuer-v0"), ("evader", "pe_env/Evader-v0")):
+    for role, env_id in (("pursuer", "pe_env/Pursuer-v1"), ("evader", "pe_env/Evader-v1")):
         path = ROOT / "training" / "pretrained" / f"{role}_ppo.zip"
         if not path.exists():
             pytest.skip(f"{path} not shipped")
@@ -286,7 +294,7 @@ def test_evaluate_command(tiny_run: Path, tmp_path: Path, monkeypatch: pytest.Mo
     assert rc == 0
     table = (out / "results.md").read_text()
     assert (
-        "| pursuer/final | nash_open_loop | 0.1 |" in table
+        "| pursuer/final | nash_open_loop | 0.2 |" in table
         and "| guidance | nash_open_loop |" in table
     )
     with open(out / "results.csv") as f:
@@ -294,9 +302,12 @@ def test_evaluate_command(tiny_run: Path, tmp_path: Path, monkeypatch: pytest.Mo
     assert len(rows) == 8
     states = evaluate.evaluation_states(4, evaluate.EVAL_SEED, PARAMS)
     guidance = [r for r in rows if r["pursuer"] == "guidance"]
-    np.testing.assert_allclose([float(r["V"]) for r in guidance], value(states, PARAMS))
+    np.testing.assert_allclose([float(r["V_r"]) for r in guidance], value(states, PARAMS))
+    truth = game_value(states, PARAMS)
+    np.testing.assert_allclose([float(r["W"]) for r in guidance], truth.value)
     for r in guidance:
-        assert float(r["ratio"]) == pytest.approx(float(r["T"]) / float(r["V"]))
+        assert float(r["ratio"]) == pytest.approx(float(r["T"]) / float(r["V_r"]))
+        assert float(r["ratio_W"]) == pytest.approx(float(r["T"]) / float(r["W"]))
     assert (out / "ratio_hist.png").stat().st_size > 0 and (
         out / "trajectories.png"
     ).stat().st_size > 0
@@ -449,3 +460,100 @@ def test_checkpoint_selection_rule() -> None:
     assert not better("pursuer", s(0.97, 1.2), s(0.97, 1.2))
     assert better("pursuer", s(1.0, 1.14), s(255 / 256, 1.09), capture_target=1.0)
     assert better("evader", s(0.2, 1.3), s(0.1, 1.2)) and not better("evader", s(1, 1.2), s(0, 1.3))
+
+
+# ---- run directories, settings and resume bookkeeping ------------------------------------------
+
+
+def test_a_fresh_run_refuses_a_directory_that_holds_a_run(tiny_run: Path, tmp_path: Path) -> None:
+    import shutil
+
+    run_dir = tmp_path / "taken"
+    shutil.copytree(tiny_run, run_dir)
+    before = sorted(p.name for p in run_dir.iterdir())
+    args = ["--role", "pursuer", "--run-dir", str(run_dir), "--no-progress", "--set", *TINY]
+    assert train.main(args) == 2  # a clear error, nothing touched
+    assert sorted(p.name for p in run_dir.iterdir()) == before
+    assert train.main([*args, "--overwrite"]) == 0  # started clean
+    meta = json.loads((run_dir / "run.json").read_text())
+    assert meta["seed"] == 0 and meta["num_timesteps"] == 3072
+    with open(run_dir / "curve.csv") as f:
+        assert [int(r["timesteps"]) for r in csv.DictReader(f)] == [1024, 2048, 3072]
+
+
+def test_a_second_live_training_on_one_directory_is_refused(tmp_path: Path) -> None:
+    run_dir = tmp_path / "locked"
+    with train.run_lock(run_dir):
+        with pytest.raises(CheckpointError, match="in use by a running training"):
+            with train.run_lock(run_dir):
+                pass
+        # the command says so in one line and exits with 2
+        args = ["--role", "pursuer", "--run-dir", str(run_dir), "--no-progress", "--set", *TINY]
+        assert train.main(args) == 2
+    with train.run_lock(run_dir):  # released
+        pass
+
+
+def test_resume_survives_a_torn_last_row_of_the_curve(tiny_run: Path, tmp_path: Path) -> None:
+    import shutil
+
+    run_dir = tmp_path / "torn"
+    shutil.copytree(tiny_run, run_dir)
+    (run_dir / "final.zip").unlink()
+    curve = run_dir / "curve.csv"
+    text = curve.read_text()
+    curve.write_text(text[: text.rstrip("\n").rfind("\n") + 1] + "3072,0.5,1.")  # a torn row
+    args = ["--resume", str(run_dir / "ckpt_0000002048.zip"), "--no-progress"]
+    assert train.main([*args, "--set", "n_timesteps=4096"]) == 0
+    rows = list(csv.DictReader(open(curve)))
+    assert [int(r["timesteps"]) for r in rows] == [1024, 2048, 3072, 4096]
+    # the clocks go on from the earlier session's
+    walls = [float(r["wall_s"]) for r in rows]
+    assert walls == sorted(walls) and walls[-1] > walls[1]
+    # resuming the finished run trains nothing and adds no row
+    assert train.main(["--resume", str(run_dir), "--no-progress"]) == 0
+    assert len(list(csv.DictReader(open(curve)))) == 4
+
+
+@pytest.mark.parametrize(
+    "setting",
+    ["checkpoint.freq=0", "eval.freq=0", "env_kwargs.dt=0", "n_timesteps=-5", "eval.n_states=0"],
+)
+def test_bad_settings_are_one_clear_line(setting: str, tmp_path: Path) -> None:
+    key = setting.split("=")[0]
+    args = ["--role", "pursuer", "--run-dir", str(tmp_path / "r"), "--no-progress"]
+    with pytest.raises(SystemExit, match=f"setting {key.replace('.', '[.]')}"):
+        train.main([*args, "--set", *TINY, setting])
+    assert not (tmp_path / "r" / "final.zip").exists()
+
+
+def test_resume_errors_name_what_is_wrong(tiny_run: Path, tmp_path: Path) -> None:
+    import shutil
+
+    assert train.main(["--resume", str(tmp_path / "nope")]) == 2
+    run_dir = tmp_path / "corrupt"
+    shutil.copytree(tiny_run, run_dir)
+    (run_dir / "run.json").write_text("{ not json")
+    assert train.main(["--resume", str(run_dir)]) == 2
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--n-states", "0"],
+        ["--n-states", "-3"],
+        ["--dt", "0"],
+    ],
+)
+def test_evaluate_refuses_bad_settings(argv: list[str], tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="must"):
+        evaluate.main(["--pairs", "guidance:straight", "--out", str(tmp_path), *argv])
+
+
+def test_table1_and_exploit_refuse_bad_settings() -> None:
+    from baselines import exploit, table1
+
+    with pytest.raises(SystemExit, match="--dt"):
+        table1.main(["--dt", "0"])
+    with pytest.raises(SystemExit, match="--random"):
+        exploit.main(["--pursuer", "nash", "--random", "-1"])

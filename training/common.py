@@ -242,16 +242,25 @@ class PPOPolicy:
     """A PPO checkpoint (or model) as a :class:`pe_env.Policy` on raw ``(N, 6)`` states.
 
     Acts deterministically (the mean action) on the observations the role env would give:
-    :func:`pe_env.core.observe_clipped` with the model's observation-space bounds.
+    :func:`pe_env.core.observe_clipped` with the model's observation-space bounds. A checkpoint
+    trained by :mod:`training.train` records its role and game (``model.pe_env``, in
+    ``trained``); playing it in the other role is a ``ValueError``.
     """
 
     def __init__(self, model: Any, role: str, name: str = "ppo") -> None:
         if isinstance(model, (str, os.PathLike)):
             name = Path(model).stem if name == "ppo" else name
             model = load_ppo(model)
+        trained = getattr(model, "pe_env", None)
+        if isinstance(trained, dict) and trained.get("role") not in (None, role):
+            raise ValueError(
+                f"checkpoint {name!r} was trained as the {trained['role']} "
+                f"({trained.get('env_id')}, {trained.get('params')}); it cannot play the {role}"
+            )
         self.model = model
         self.role = role
         self.name = name
+        self.trained = trained
         space = model.observation_space
         self._low, self._high = space.low, space.high
         # A Gaussian (or unsquashed gSDE) head's deterministic action is its mean.

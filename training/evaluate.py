@@ -1,4 +1,4 @@
-"""Score pursuer/evader pairs against the Nash value: capture rate, capture times, ``T / V(x0)``.
+"""Score pursuer/evader pairs against the game's two values: ``T / V_r`` and ``T / W``.
 
 ```bash
 python -m training.evaluate                       # the shipped PPO agents vs Nash (31-50 s here)
@@ -12,10 +12,14 @@ distribution (pursuer at the origin with speed uniform in ``[0, v̄P]``, evader 
 uniform in ``[1, 10]``, uniform directions) with ``numpy.random.default_rng(--seed)``, seed
 ``EVAL_SEED`` = 7 by default; the training runs validate on seed 20261, never on this set. Each
 pair also plays the paper's two scenarios (their initial states and bounds, the evaluation's
-capture radius). ``V(x0)`` is :func:`baselines.nash.value` at the evaluation's capture radius (the
-pursuer's reachable region dilated by it; about ``r / (v̄P - v̄E)`` below the point-capture value),
-so Nash vs Nash scores ``T / V`` about 1. The scenario columns show the paper's point-capture V.
-A game not captured within ``--max-time`` counts as ``T = max_time`` in the ratio statistics.
+capture radius). Every score is given against both values of :func:`baselines.truth.game_value`:
+``V_r``, the straight-line value at the evaluation's capture radius (the paper's notion: Nash vs
+Nash open loop scores ``T / V_r`` about 1), and ``W``, the feedback game's value (the shipped HJI
+grid's midpoint in the default game; its lower bound where only bounds are known, counted in
+the ``W`` column of ``results.csv``). A game not captured within ``--max-time`` is a miss: the
+capture rate counts it and the ratio statistics are over the captured games (a miss has no
+finite ratio; ``max T/V_r`` is then ``∞``). The shipped PPO agents (``training/pretrained``) were
+trained in the previous default game, capture radius 0.1.
 
 Writes to ``--out``: ``results.md`` (the table printed), ``results.csv`` (one row per pair and
 state), ``ratio_hist.png`` and ``trajectories.png`` (sample games of the first pair with the
@@ -88,16 +92,28 @@ class PairResult:
     max_time: float
     scenarios: dict[str, float]
     seconds: float
+    feedback: npt.NDArray[np.float64] | None = None
 
     @property
     def ratio(self) -> npt.NDArray[np.float64]:
-        t = np.where(self.result.captured, self.result.capture_time, self.max_time)
-        return t / self.values
+        """``T / V_r`` per state, ``inf`` for a miss."""
+        return self.result.capture_time / self.values
+
+    @property
+    def ratio_w(self) -> npt.NDArray[np.float64]:
+        """``T / W`` per state, ``inf`` for a miss (NaN without ``feedback``)."""
+        if self.feedback is None:
+            return np.full(len(self.values), np.nan)
+        return self.result.capture_time / self.feedback
 
     def row(self) -> dict[str, Any]:
         captured = self.result.captured
         t = self.result.capture_time[captured]
-        ratio = self.ratio
+        ratio, ratio_w = self.ratio, self.ratio_w
+
+        def stat(fun, q):
+            return float(fun(q[captured])) if captured.any() else math.inf
+
         return {
             "pursuer": self.pursuer,
             "evader": self.evader,
@@ -106,10 +122,12 @@ class PairResult:
             "capture_rate": float(captured.mean()),
             "T_mean": float(t.mean()) if t.size else math.inf,
             "T_median": float(np.median(t)) if t.size else math.inf,
-            "ratio_mean": float(ratio.mean()),
-            "ratio_median": float(np.median(ratio)),
+            "ratio_mean": stat(np.mean, ratio),
+            "ratio_median": stat(np.median, ratio),
             "ratio_max": float(ratio.max()),
             "n_ratio_above_1": int((ratio > 1.0).sum()),
+            "ratio_w_mean": stat(np.mean, ratio_w),
+            "ratio_w_median": stat(np.median, ratio_w),
             "scenario_I": self.scenarios["I"],
             "scenario_II": self.scenarios["II"],
             "seconds": self.seconds,
@@ -172,7 +190,10 @@ def batches(
 
 
 def merge_parts(
-    pair: Sequence[Batch], parts: Sequence[Part], values: npt.NDArray[np.float64]
+    pair: Sequence[Batch],
+    parts: Sequence[Part],
+    values: npt.NDArray[np.float64],
+    feedback: npt.NDArray[np.float64] | None = None,
 ) -> PairResult:
     """One pair's result from its batches and what they gave, in order."""
     first = pair[0]
@@ -190,6 +211,7 @@ def merge_parts(
         first.max_time,
         parts[0].scenarios,
         sum(p.seconds for p in parts),
+        feedback,
     )
 
 
@@ -213,20 +235,26 @@ def _fmt(x: float, digits: int = 3) -> str:
     return f"{x:.{digits}f}"
 
 
+def _ratio(x: float, digits: int = 4) -> str:
+    return "∞" if math.isinf(x) else ("--" if math.isnan(x) else f"{x:.{digits}f}")
+
+
 def markdown_table(pairs: Sequence[PairResult]) -> str:
+    """Capture rate, capture times and both ratios (over the captured games) per pair."""
     header = (
-        "| pursuer | evader | radius | capture | mean T | median T | mean T/V | median T/V | "
-        "max T/V | T/V > 1 | Scen. I T (V 2.437) | Scen. II T (V 5.407) |"
+        "| pursuer | evader | radius | capture | mean T | median T | mean T/V_r | median T/V_r "
+        "| mean T/W | median T/W | max T/V_r | T/V_r > 1 | Scen. I T | Scen. II T |"
     )
-    lines = [header, "|" + "---|" * 12]
+    lines = [header, "|" + "---|" * 14]
     for p in pairs:
         r = p.row()
         lines.append(
             f"| {r['pursuer']} | {r['evader']} | {r['radius']:g} | "
             f"{100 * r['capture_rate']:.1f}% | "
-            f"{_fmt(r['T_mean'])} | {_fmt(r['T_median'])} | {r['ratio_mean']:.4f} | "
-            f"{r['ratio_median']:.4f} | {r['ratio_max']:.3f} | {r['n_ratio_above_1']} | "
-            f"{_fmt(r['scenario_I'])} | {_fmt(r['scenario_II'])} |"
+            f"{_fmt(r['T_mean'])} | {_fmt(r['T_median'])} | {_ratio(r['ratio_mean'])} | "
+            f"{_ratio(r['ratio_median'])} | {_ratio(r['ratio_w_mean'])} | "
+            f"{_ratio(r['ratio_w_median'])} | {_ratio(r['ratio_max'], 3)} | "
+            f"{r['n_ratio_above_1']} | {_fmt(r['scenario_I'])} | {_fmt(r['scenario_II'])} |"
         )
     return "\n".join(lines)
 
@@ -236,7 +264,7 @@ def crossplay_table(pairs: Sequence[PairResult]) -> str:
     evaders = list(dict.fromkeys(p.evader for p in pairs))
     cell = {(p.pursuer, p.evader): p.row() for p in pairs}
     lines = [
-        "mean T/V (capture rate); rows: pursuers, columns: evaders",
+        "mean T/V_r over the captured games (capture rate); rows: pursuers, columns: evaders",
         "",
         "| pursuer \\ evader | " + " | ".join(evaders) + " |",
         "|---|" + "---|" * len(evaders),
@@ -246,7 +274,9 @@ def crossplay_table(pairs: Sequence[PairResult]) -> str:
         for ev in evaders:
             r = cell.get((pu, ev))
             cells.append(
-                "" if r is None else f"{r['ratio_mean']:.3f} ({100 * r['capture_rate']:.0f}%)"
+                ""
+                if r is None
+                else f"{_ratio(r['ratio_mean'], 3)} ({100 * r['capture_rate']:.0f}%)"
             )
         lines.append(f"| {pu} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -267,39 +297,46 @@ def write_csv(path: Path, pairs: Sequence[PairResult]) -> None:
                 "vPy",
                 "xE",
                 "yE",
-                "V",
+                "V_r",
+                "W",
                 "T",
                 "ratio",
+                "ratio_W",
             ]
         )
         for p in pairs:
-            for i, (x0, v, t, q) in enumerate(
-                zip(p.result.initial_states, p.values, p.result.capture_time, p.ratio, strict=True)
-            ):
-                writer.writerow([p.pursuer, p.evader, p.radius, i, *x0.tolist(), v, t, q])
+            w = p.feedback if p.feedback is not None else np.full(len(p.values), np.nan)
+            rows = zip(
+                p.result.initial_states, p.values, w, p.result.capture_time, p.ratio, p.ratio_w,
+                strict=True,
+            )  # fmt: skip
+            for i, (x0, v, wi, t, q, qw) in enumerate(rows):
+                writer.writerow([p.pursuer, p.evader, p.radius, i, *x0.tolist(), v, wi, t, q, qw])
 
 
 def plot_ratio_hist(path: Path, pairs: Sequence[PairResult]) -> None:
+    """Histograms of ``T / V_r`` and ``T / W`` per pair (misses and ratios above 3 at 3)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ratios = [np.clip(p.ratio, 0, 3) for p in pairs]
-    bins = np.linspace(min(r.min() for r in ratios), max(r.max() for r in ratios) + 1e-9, 60)
-    for p, r in zip(pairs, ratios, strict=True):
-        ax.hist(
-            r,
-            bins=bins,
-            histtype="step",
-            lw=1.5,
-            label=f"{p.pursuer} vs {p.evader} (r={p.radius:g})",
-        )
-    ax.axvline(1.0, color="k", lw=0.8, ls=":")
-    ax.set_xlabel("capture time / Nash value  T / V(x0)   (clipped at 3)")
-    ax.set_ylabel("states")
-    ax.legend(fontsize=7)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4), sharey=True)
+    for ax, which, label in (
+        (axes[0], "ratio", "T / V_r  (straight-line value)"),
+        (axes[1], "ratio_w", "T / W  (feedback value)"),
+    ):
+        ratios = [np.clip(np.nan_to_num(getattr(p, which), nan=3.0), 0, 3) for p in pairs]
+        bins = np.linspace(min(r.min() for r in ratios), max(r.max() for r in ratios) + 1e-9, 60)
+        for p, r in zip(pairs, ratios, strict=True):
+            ax.hist(
+                r, bins=bins, histtype="step", lw=1.5,
+                label=f"{p.pursuer} vs {p.evader} (r={p.radius:g})",
+            )  # fmt: skip
+        ax.axvline(1.0, color="k", lw=0.8, ls=":")
+        ax.set_xlabel(f"capture time / value   {label}   (misses and > 3 at 3)")
+    axes[0].set_ylabel("states")
+    axes[0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -362,7 +399,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--cross-play", action="store_true", help="all available policies")
     parser.add_argument("--n-states", type=int, default=200)
     parser.add_argument("--seed", type=int, default=EVAL_SEED)
-    parser.add_argument("--capture-radius", type=float, nargs="*", default=[0.1])
+    parser.add_argument(
+        "--capture-radius", type=float, nargs="*", default=[GameParams().capture_radius]
+    )
     parser.add_argument("--dt", type=float, default=0.01)
     parser.add_argument("--max-time", type=float, default=60.0)
     parser.add_argument("--out", default="runs/eval", help="output directory")
@@ -378,6 +417,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.workers < 1:
         raise SystemExit(f"--workers must be >= 1, got {args.workers}")
+    if args.n_states < 1:
+        raise SystemExit(f"--n-states must be >= 1, got {args.n_states}")
+    for name in ("dt", "max_time"):
+        if not (getattr(args, name) > 0 and math.isfinite(getattr(args, name))):
+            raise SystemExit(f"--{name.replace('_', '-')} must be a positive number")
     if not args.capture_radius:
         raise SystemExit("--capture-radius needs at least one radius")
     import torch
@@ -396,7 +440,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for pursuer, evader in pairs:  # fail early on a bad name or checkpoint
         for spec, role in ((pursuer, "pursuer"), (evader, "evader")):
             make_opponent(spec, role, GameParams(), args.dt)
-    from baselines.nash import value
+    from baselines.truth import game_value
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -420,18 +464,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         # is lazy, and either way the results come back in order.
         mapper = stack.enter_context(_pool(workers)).map if workers > 1 else map
         played = iter(mapper(Batch.play, tasks))
-        values = {params: np.asarray(value(x0, params)) for params, x0 in radius_states.items()}
+        truth = {params: game_value(x0, params) for params, x0 in radius_states.items()}
         for pair in pair_batches:
-            res = merge_parts(pair, [next(played) for _ in pair], values[pair[0].params])
+            gv = truth[pair[0].params]
+            w = np.where(np.isfinite(gv.value), gv.value, gv.lower)
+            res = merge_parts(pair, [next(played) for _ in pair], np.asarray(gv.straight_line), w)
             results.append(res)
             print(
                 f"  {res.pursuer} vs {res.evader} (r={res.radius:g}): {res.seconds:.1f} s",
                 flush=True,
             )
     table = markdown_table(results)
+    sources = {
+        radius: dict(zip(*np.unique(truth[p].source, return_counts=True), strict=True))
+        for p, radius in ((p, p.capture_radius) for p in truth)
+    }
     intro = (
         f"{args.n_states} states, seed {args.seed}, dt {args.dt}, max_time {args.max_time} s; "
-        "T/V uses V(x0) at the evaluation's capture radius"
+        "V_r: the straight-line value at the evaluation's capture radius; W: the feedback "
+        f"value (baselines.truth.game_value; sources per radius: {sources}); ratios over the "
+        "captured games. The shipped PPO agents were trained at capture radius 0.1."
     )
     (out / "results.md").write_text(f"{intro}\n\n{table}\n")
     write_csv(out / "results.csv", results)

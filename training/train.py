@@ -19,10 +19,14 @@ continues the timestep counter, the learning-rate schedule and the TensorBoard r
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
+import fcntl
 import json
+import os
 import platform
+import shutil
 import signal
 import sys
 import time
@@ -53,7 +57,7 @@ from training.common import (
 )
 
 HYPERPARAMS = Path(__file__).parent / "hyperparams" / "ppo.yml"
-ENV_IDS = {"pursuer": "pe_env/Pursuer-v0", "evader": "pe_env/Evader-v0"}
+ENV_IDS = {"pursuer": "pe_env/Pursuer-v1", "evader": "pe_env/Evader-v1"}
 OTHER = {"pursuer": "evader", "evader": "pursuer"}
 SHAPINGS = ("none", "nash_value", "nash_table")
 
@@ -147,7 +151,46 @@ def load_config(
         raise SystemExit(f"unknown hyperparameter(s) {sorted(unknown)}; known: {sorted(known)}")
     if config.get("shaping", "none") not in SHAPINGS:
         raise SystemExit(f"shaping must be one of {SHAPINGS}, got {config['shaping']!r}")
+    check_config(config)
     return config
+
+
+def check_config(config: dict[str, Any]) -> None:
+    """``SystemExit`` with one line naming the setting, for a value that would crash later or
+    train nothing (a zero frequency, a non-positive budget or time step)."""
+
+    def need(key: str, value: Any, ok: bool, what: str) -> None:
+        if not ok:
+            raise SystemExit(f"setting {key} must be {what}, got {value!r}")
+
+    def positive_int(key: str, value: Any) -> None:
+        ok = isinstance(value, int) and not isinstance(value, bool) and value >= 1
+        need(key, value, ok, "a positive integer")
+
+    def positive(key: str, value: Any) -> None:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0
+        need(key, value, ok and np.isfinite(value), "a positive number")
+
+    positive_int("n_timesteps", config.get("n_timesteps"))
+    positive_int("n_envs", config.get("n_envs"))
+    for group, keys in (("checkpoint", ("freq", "keep")), ("eval", ("freq", "n_states"))):
+        for key in keys:
+            positive_int(f"{group}.{key}", (config.get(group) or {}).get(key))
+    positive("eval.max_time", (config.get("eval") or {}).get("max_time"))
+    kwargs = config.get("env_kwargs") or {}
+    for key in ("dt", "max_time"):
+        if key in kwargs:
+            positive(f"env_kwargs.{key}", kwargs[key])
+    if "dt" in (config.get("eval") or {}):
+        positive("eval.dt", config["eval"]["dt"])
+    try:
+        params = final_params(config)
+    except (TypeError, ValueError) as error:
+        raise SystemExit(f"setting env_kwargs.params is not a game: {error}") from error
+    try:
+        core.check_dt(float(kwargs.get("dt", 0.01)), params)
+    except ValueError as error:
+        raise SystemExit(f"setting env_kwargs.dt: {error}") from error
 
 
 def game_params(config: dict[str, Any]) -> GameParams:
@@ -184,7 +227,7 @@ def build_vec_env(
     config: dict[str, Any], role: str, opponent: Any, seed: int, progress: float = 0.0
 ):
     """The batched SB3 VecEnv for training: ``n_envs`` games, shaping, the default env's
-    observation bounds (so the model also loads against ``pe_env/Pursuer-v0`` defaults)."""
+    observation bounds (so the model also loads against ``pe_env/Pursuer-v1`` defaults)."""
     from pe_env.vector_env import make_sb3_vec_env
 
     kwargs = dict(config["env_kwargs"])
@@ -361,6 +404,9 @@ class Run:
         self.val_opponent: Any = None
         self.t0 = time.perf_counter()
         self.cpu0 = time.process_time()
+        # The clocks of earlier sessions of a resumed run, added to this one's.
+        self.wall0 = 0.0
+        self.cpu_prev = 0.0
         self.last_validated = -1
 
     def set_radius(self, env: Any, radius: float) -> None:
@@ -381,9 +427,9 @@ class Run:
         scores = score_games(result.capture_time, self.val_values, max_time)
         scores["timesteps"] = model.num_timesteps
         self.last_validated = model.num_timesteps
-        scores["wall_s"] = time.perf_counter() - self.t0
+        scores["wall_s"] = self.wall0 + time.perf_counter() - self.t0
         # CPU seconds of this process (all threads): the cost on a machine shared with other jobs
-        scores["cpu_s"] = time.process_time() - self.cpu0
+        scores["cpu_s"] = self.cpu_prev + time.process_time() - self.cpu0
         if logger is not None:
             for key in ("capture_rate", "ratio_mean", "ratio_median"):
                 logger.record(f"eval/{key}", scores[key])
@@ -462,6 +508,54 @@ def _seed_everything(seed: int) -> None:
     torch.manual_seed(seed)  # SB3 seeds its own generators from the model's ``seed``
 
 
+@contextlib.contextmanager
+def run_lock(run_dir: Path):
+    """Hold ``run_dir/.lock`` (an exclusive ``flock``) while training: a second live process on the
+    same directory is refused, and the lock goes with the process however it ends."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with open(run_dir / ".lock", "a+") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as error:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            raise CheckpointError(
+                f"{run_dir} is in use by a running training ({holder}): wait for it to end, or "
+                f"train into another --run-dir"
+            ) from error
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"pid {os.getpid()}")
+        handle.flush()
+        try:
+            yield
+        finally:
+            (run_dir / ".lock").unlink(missing_ok=True)
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _start_clean(run_dir: Path, overwrite: bool) -> None:
+    """A fresh run needs an empty directory: refuse one that holds a run unless ``overwrite``,
+    which empties it first."""
+    if not run_dir.exists():
+        return
+    held = [p for p in run_dir.iterdir() if p.name != ".lock"]
+    if not held:
+        return
+    if not overwrite:
+        names = ", ".join(sorted(p.name for p in held)[:6])
+        raise CheckpointError(
+            f"{run_dir} already holds a run ({names}{', ...' if len(held) > 6 else ''}): pass "
+            f"--resume {run_dir} to continue it, --overwrite to start it again, or another "
+            f"--run-dir"
+        )
+    for path in held:
+        if path.is_dir():
+            shutil.rmtree(path)
+        else:
+            path.unlink()
+
+
 def train_role(
     role: str,
     config: dict[str, Any],
@@ -473,13 +567,25 @@ def train_role(
     opponent: Any = None,
     steps: int | None = None,
     model: Any = None,
+    overwrite: bool = False,
 ) -> tuple[Any, Run, bool]:
     """Train (or continue) one role. Returns ``(model, run, interrupted)``.
 
     ``opponent`` (a policy object, or a list of them and names, one per env in turn) replaces the
     configured one (self-play); ``steps`` trains that
-    many more steps instead of up to ``n_timesteps``; ``model`` continues a model in memory.
+    many more steps instead of up to ``n_timesteps``; ``model`` continues a model in memory. A
+    fresh run (no ``resume``, no ``model``) refuses a directory that holds a run unless
+    ``overwrite`` (which empties it); the directory is locked while training.
     """
+    with run_lock(run_dir):
+        if resume is None and model is None:
+            _start_clean(run_dir, overwrite)
+        return _train_role(
+            role, config, seed, run_dir, resume, progress_bar, opponent, steps, model
+        )
+
+
+def _train_role(role, config, seed, run_dir, resume, progress_bar, opponent, steps, model):
     import torch
 
     torch.set_num_threads(1)
@@ -507,17 +613,25 @@ def train_role(
     else:
         model.set_env(env)
         model.tensorboard_log = str(run_dir / "tb")
+    # Saved with every checkpoint (an attribute of the model): which role and game it learns.
+    model.pe_env = {
+        "role": role,
+        "env_id": ENV_IDS[role],
+        "params": dataclasses.asdict(final_params(config)),
+    }
     run.radius = radius_at(config, done / run.total)
     run.t0 = time.perf_counter()
     run.cpu0 = time.process_time()
     curve = run_dir / "curve.csv"
-    if curve.exists():  # a resumed run keeps its best-so-far
-        with open(curve) as f:
-            rows = list(csv.DictReader(f))
-        for row in rows:
-            scores = {k: float(v) for k, v in row.items()}
+    if curve.exists():  # a resumed run keeps its best-so-far, its clocks and its last row
+        rows = read_curve(curve)
+        for scores in rows:
             if is_better(role, scores, run.best, run.capture_target):
                 run.best = scores
+        if rows:
+            run.wall0 = rows[-1].get("wall_s", 0.0)
+            run.cpu_prev = rows[-1].get("cpu_s", 0.0)
+            run.last_validated = int(rows[-1].get("timesteps", -1))
     previous = _install_signal_handlers([run])
     remaining = run.total - done
     try:
@@ -542,8 +656,35 @@ def train_role(
     return model, run, interrupted
 
 
+def read_curve(path: Path) -> list[dict[str, float]]:
+    """The rows of a run's ``curve.csv`` as floats. A row torn by an interruption (missing or
+    unparsable values: it is appended in place) is dropped, and the file is rewritten without it
+    (atomically), so that the next row starts on a line of its own."""
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        fields = reader.fieldnames or []
+        rows, torn = [], False
+        for row in reader:
+            try:
+                rows.append({k: float(row[k]) for k in fields})
+            except (TypeError, ValueError, KeyError):
+                torn = True
+    text = path.read_text()
+    if torn or (text and not text.endswith("\n")):
+        tmp = path.with_name(f".{path.name}.tmp")
+        with open(tmp, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=fields)
+            writer.writeheader()
+            for row in rows:
+                writer.writerow({k: (int(v) if k == "timesteps" else v) for k, v in row.items()})
+        tmp.replace(path)
+    return rows
+
+
 def resume_path(path: Path) -> Path:
     """A checkpoint file, or a run directory's latest ``ckpt_*.zip``."""
+    if not path.exists():
+        raise CheckpointError(f"{path} does not exist: pass a run directory or a checkpoint .zip")
     if path.is_dir():
         found = checkpoint_paths(path)
         if not found:
@@ -605,6 +746,7 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
                 opponent=opponent,
                 steps=args.round_steps,
                 model=models[role],
+                overwrite=args.overwrite,
             )
             save_atomic(models[role], base / role / f"round_{k}.zip")
             if interrupted:
@@ -632,12 +774,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--resume", help="a checkpoint .zip or a run directory (its latest checkpoint)"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="empty --run-dir if it holds a run, then train"
+    )
     parser.add_argument("--self-play", action="store_true")
     parser.add_argument("--rounds", type=int, default=4, help="self-play rounds")
     parser.add_argument("--round-steps", type=int, default=200_000, help="steps per role per round")
     parser.add_argument("--init-pursuer", help="self-play: start the pursuer from this checkpoint")
     parser.add_argument("--init-evader", help="self-play: start the evader from this checkpoint")
     args = parser.parse_args(argv)
+    if args.rounds < 1 or args.round_steps < 1:
+        raise SystemExit("--rounds and --round-steps must be positive")
     overrides = parse_overrides(args.set)
     if args.opponent:
         overrides["opponent"] = args.opponent
@@ -654,8 +801,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise CheckpointError(
                     f"{meta_path} is missing: cannot tell how {checkpoint} was trained"
                 )
-            meta = json.loads(meta_path.read_text())
-            config = nested_update(meta["config"], overrides)
+            try:
+                meta = json.loads(meta_path.read_text())
+                config = nested_update(meta["config"], overrides)
+            except (json.JSONDecodeError, KeyError, TypeError) as error:
+                raise CheckpointError(
+                    f"{meta_path} is corrupt ({error}): cannot tell how {checkpoint} was trained"
+                ) from error
+            check_config(config)
             _, _, interrupted = train_role(
                 meta["role"], config, int(meta["seed"]), run_dir, resume=checkpoint,
                 progress_bar=not args.no_progress,
@@ -664,8 +817,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             config = load_config(args.role, args.hyperparams, overrides)
             run_dir = Path(args.run_dir or f"runs/{args.role}_s{args.seed}")
             _, _, interrupted = train_role(
-                args.role, config, args.seed, run_dir, progress_bar=not args.no_progress
-            )
+                args.role, config, args.seed, run_dir, progress_bar=not args.no_progress,
+                overwrite=args.overwrite,
+            )  # fmt: skip
     except CheckpointError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -209,6 +209,43 @@ def _as_states(states):
     return arr.reshape(-1, 6), arr.ndim == 1
 
 
+# The slowest evader, relative to the pursuer's cap, that the tiers' tolerances resolve (below
+# ~3e-7 states fail), and the farthest distance (natural lengths v̄P²/āP) whose squares stay in
+# float64's range with room to spare.
+MIN_SPEED_RATIO = 1e-6
+MAX_DISTANCE = 1e100
+
+
+def _check(batch: FloatArray, params: GameParams) -> None:
+    """``TypeError``/``ValueError`` for inputs outside the solver's domain (the messages say it)."""
+    if not isinstance(params, GameParams):
+        raise TypeError(f"params must be a pe_env.GameParams, got {params!r}")
+    if not np.all(np.isfinite(batch)):
+        raise ValueError("states must be finite")
+    ratio = params.evader_max_speed / params.pursuer_max_speed
+    if ratio < MIN_SPEED_RATIO:
+        raise ValueError(
+            f"evader_max_speed / pursuer_max_speed = {ratio:g} is below {MIN_SPEED_RATIO:g}, "
+            f"where the solver's tolerances no longer resolve the evader's motion"
+        )
+    speed = np.hypot(batch[:, 2], batch[:, 3])
+    over = speed > params.pursuer_max_speed * (1.0 + 1e-9)
+    if np.any(over):
+        raise ValueError(
+            f"pursuer speed {speed[over].max():g} exceeds pursuer_max_speed "
+            f"{params.pursuer_max_speed:g} in {int(over.sum())} state(s): the pursuer's speed "
+            f"never exceeds its cap"
+        )
+    length = params.pursuer_max_speed**2 / params.pursuer_max_accel
+    dist = np.hypot(batch[:, 4] - batch[:, 0], batch[:, 5] - batch[:, 1])
+    far = dist > MAX_DISTANCE * length
+    if np.any(far):
+        raise ValueError(
+            f"distance {dist[far].max():g} is beyond {MAX_DISTANCE:g} natural lengths "
+            f"(v̄P²/āP = {length:g}) in {int(far.sum())} state(s)"
+        )
+
+
 def _scaled(batch: FloatArray, params: GameParams):
     """``(d, v, e, r)``: the states in units where ``ā_P = v̄_P = 1`` (lengths ``v̄P²/āP``)."""
     a = params.pursuer_max_accel
@@ -237,11 +274,10 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
         A ``NashSolution`` (scalars for a single state, arrays for a batch).
     """
     arr = np.asarray(states, dtype=np.float64)
-    if arr.shape == (6,):
+    if arr.shape == (6,) and isinstance(params, GameParams):
         return _solve_single(arr, params)
     batch, single = _as_states(arr)
-    if not np.all(np.isfinite(batch)):
-        raise ValueError("states must be finite")
+    _check(batch, params)
     _, tiers, radius = _kernels()
     d, v, e, r = _scaled(batch, params)
     n = len(batch)
@@ -285,14 +321,17 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
 def _solve_single(x: FloatArray, params: GameParams) -> NashSolution:
     """:func:`solve` for one (6,) state: the same kernels, called with scalars."""
     xp, yp, vpx, vpy, xe, ye = x.tolist()
-    finite = math.isfinite
-    if not (finite(xp) and finite(yp) and finite(vpx) and finite(vpy) and finite(xe)):
-        raise ValueError("states must be finite")
-    if not finite(ye):
-        raise ValueError("states must be finite")
-    radius = (_KERNELS or _kernels())[2]
     a, vm, ve = params.pursuer_max_accel, params.pursuer_max_speed, params.evader_max_speed
     length = vm * vm / a
+    finite = math.isfinite
+    if not (
+        finite(xp) and finite(yp) and finite(vpx) and finite(vpy) and finite(xe) and finite(ye)
+        and vpx * vpx + vpy * vpy <= (vm * (1.0 + 1e-9)) ** 2
+        and ve >= MIN_SPEED_RATIO * vm
+        and math.hypot(xe - xp, ye - yp) <= MAX_DISTANCE * length
+    ):  # fmt: skip
+        _check(x[None], params)
+    radius = (_KERNELS or _kernels())[2]
     t, thp, the, case = radius.solve_state(
         xp, yp, vpx, vpy, xe, ye, a, vm, ve, params.capture_radius, _MIN_RADIUS * length,
         _COINCIDENT,
@@ -325,8 +364,7 @@ def intercept_time(
         Seconds, float for a single state and heading, else ``(N,)``.
     """
     batch, single = _as_states(states)
-    if not np.all(np.isfinite(batch)):
-        raise ValueError("states must be finite")
+    _check(batch, params)
     th = np.ascontiguousarray(
         np.broadcast_to(np.asarray(headings, dtype=np.float64), (len(batch),))
     )

@@ -79,19 +79,19 @@ KIND_ARC = 1.0
 # --------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap(a):
     """Angle to (-π, π]."""
     return PI - (PI - a) % TWO_PI
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cap_spare(vx, vy):
     """``max(1 - |v|², 0)``: the per-velocity term of eq. (tptp) (scaled)."""
     return max(1.0 - (vx * vx + vy * vy), 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cap_time(s, spare):
     """Eq. (tptp), scaled: ``(S, t_θ)`` from ``s = v·u`` and :func:`cap_spare`.
 
@@ -104,7 +104,7 @@ def cap_time(s, spare):
     return big_s, big_s - s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cap_terms(vx, vy, ux, uy):
     """``(w, S, t_θ)`` of eq. (tptp) for the velocity v and the thrust direction u."""
     s = vx * ux + vy * uy
@@ -113,7 +113,7 @@ def cap_terms(vx, vy, ux, uy):
     return w, big_s, tcap
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sat_terms(dx, dy, vx, vy, ux, uy):
     """Saturated motion along u, eq. (pq): ``(O, p, t_θ)`` with ``O = d - (t_θ²/2) u`` and
     ``p = v + t_θ u`` (``|p| = 1``); after the cap the pursuer is at ``O + p τ`` relative to xE."""
@@ -122,7 +122,7 @@ def sat_terms(dx, dy, vx, vy, ux, uy):
     return dx - half * ux, dy - half * uy, big_s * ux + w * uy, big_s * uy - w * ux, tcap
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sat_quadratic(ox, oy, px, py, e, r):
     """Coefficients ``(b, c)`` of eq. (t2t) ``(1 - e²) τ² + 2 b τ + c = 0`` against E's circle
     shrunk by the capture radius: ``|O + p τ| = e τ - r``, i.e. ``b = O·p + e r``,
@@ -131,14 +131,14 @@ def sat_quadratic(ox, oy, px, py, e, r):
     return ox * px + oy * py + e * r, ox * ox + oy * oy - r * r
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sat_floor(tcap, e, r):
     """The earliest time a saturated root counts: the cap time, and with a radius the time
     ``r / e`` at which E's shrunk circle has a positive radius."""
     return max(tcap, r / e) if r > 0.0 else tcap
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sat_roots(ox, oy, px, py, tcap, e, r):
     """Both roots of :func:`sat_quadratic` and their validity (real, positive, not before
     :func:`sat_floor`): ``(hi, lo, ok_hi, ok_lo, disc)``."""
@@ -153,7 +153,7 @@ def sat_roots(ox, oy, px, py, tcap, e, r):
     return hi, lo, real and hi >= low, real and lo >= low and lo > 0.0, disc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def support(dx, dy, vx, vy, e, r, theta):
     """``min over τ >= t_θ`` (:func:`sat_floor`) of :func:`sat_quadratic`: ``<= 0`` where θ has
     saturated contacts."""
@@ -164,7 +164,7 @@ def support(dx, dy, vx, vy, e, r, theta):
     return (a2 * tt + 2.0 * b) * tt + c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sat_at(dx, dy, vx, vy, e, r, theta, branch):
     """``(τ, θE, valid)`` of the saturated branch (0: larger root, 1: smaller) at θ."""
     ox, oy, px, py, tcap = sat_terms(dx, dy, vx, vy, math.cos(theta), math.sin(theta))
@@ -176,7 +176,7 @@ def sat_at(dx, dy, vx, vy, e, r, theta, branch):
     return tau, math.atan2(oy + py * tau, ox + px * tau), ok
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sat_tau(dx, dy, vx, vy, e, r, theta, branch):
     """``(τ, valid)`` of the saturated branch at θ (:func:`sat_at` without the heading)."""
     ox, oy, px, py, tcap = sat_terms(dx, dy, vx, vy, math.cos(theta), math.sin(theta))
@@ -186,7 +186,7 @@ def sat_tau(dx, dy, vx, vy, e, r, theta, branch):
     return lo, ok_lo
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sat_margin(dx, dy, vx, vy, e, r, theta, branch):
     """A continuous margin (``>= 0`` where valid) of the saturated branch: the scaled
     discriminant of eq. (t2t) and the scaled excess of the root over :func:`sat_floor`."""
@@ -202,7 +202,7 @@ def sat_margin(dx, dy, vx, vy, e, r, theta, branch):
     return min(disc_n, late)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def circle_points(dx, dy, vx, vy, e, r, tau, sign):
     """A point of the circular-arc part of Z at time τ: the intersection ``sign = ±1`` of E's
     circle (centre 0, radius e τ) with eq. (cp)'s (centre ``d + v τ``, radius ``τ²/2 + r``).
@@ -232,7 +232,7 @@ def circle_points(dx, dy, vx, vy, e, r, tau, sign):
     return math.atan2(my, mx), valid, margin
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def circle_contact(dx, dy, vx, vy, wx, wy, r, tmax, roots):
     """First contact of an evader line with the unsaturated (circular) arc dilated by ``r``.
 
@@ -277,7 +277,7 @@ def circle_contact(dx, dy, vx, vy, wx, wy, r, tmax, roots):
 # --------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def set_state(p, dx, dy, vx, vy, e, r):
     """Write the state into the head of a parameter vector."""
     p[P_DX] = dx
@@ -288,7 +288,7 @@ def set_state(p, dx, dy, vx, vy, e, r):
     p[P_R] = r
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def seq_param(p, phi):
     """Branch parameter (θP on the saturated part, τ on the arc) of cosine parameter φ."""
     lo = p[P_LO]
@@ -297,7 +297,7 @@ def seq_param(p, phi):
     return lo + (p[P_HI] - lo) * 0.5 * (1.0 - math.cos(phi))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def seq_eval(p, phi, br):
     """``(τ, θE, valid, x)`` of a sequence at cosine parameter φ, branch ``br``."""
     x = seq_param(p, phi)
@@ -308,7 +308,7 @@ def seq_eval(p, phi, br):
     return x, the, ok, x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fn(fid, x, p):
     """The 1-D function ``fid`` at ``x`` with parameters ``p`` (see the F_* ids)."""
     if fid == F_SUPPORT:
@@ -340,7 +340,7 @@ def fn(fid, x, p):
     return g
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def entry_exit(ox, oy, px, py, e, r, uex, uey):
     """The coasting trajectory (``O + W s``, ``W = p - e u_E``, eq. (op')) against the evader
     line: ``(chi, s_lo, s_hi)``, its signed miss distance ``(O × W)/|W|`` and the times at which
@@ -355,7 +355,7 @@ def entry_exit(ox, oy, px, py, e, r, uex, uey):
     return chi, mid - half, mid + half
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dilated_terms(p, theta):
     """:func:`entry_exit` of the line in ``p`` against the trajectory θ, and t_θ."""
     ox, oy, px, py, tcap = sat_terms(
@@ -365,7 +365,7 @@ def dilated_terms(p, theta):
     return chi, s_lo, s_hi, tcap
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def contact_objective(chi, s_lo, s_hi, tcap, r):
     """``(G, inside, late)``: ``G = max(s_lo, t_θ)`` where the line enters the r-disk while or
     after the pursuer coasts (``late``: ``s_hi >= t_θ``), ``2 t_θ - s_hi`` before that (not a
@@ -377,7 +377,7 @@ def contact_objective(chi, s_lo, s_hi, tcap, r):
     return (g if inside else INF), inside, late
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cross_terms(p, theta):
     """``(O × W)/|W|``, ``-O·W/|W|²`` and t_θ at thrust heading θ (``W = p - e u_E``)."""
     ox, oy, px, py, tcap = sat_terms(
@@ -389,7 +389,7 @@ def cross_terms(p, theta):
     return (ox * wy - oy * wx) / math.sqrt(w2), -(ox * wx + oy * wy) / w2, tcap
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def illinois(fid, p, a, b, fa, fb, n_iter, xtol):
     """Illinois (safeguarded regula falsi) root of ``fn(fid, ·, p)`` in ``[a, b]`` (``fa``,
     ``fb`` of opposite signs or one of them zero). Stops when the step falls below
@@ -429,12 +429,12 @@ def illinois(fid, p, a, b, fa, fb, n_iter, xtol):
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _finite_or(v, alt):
     return v if not math.isnan(v) else alt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def refine_extremum(fid, p, lo, hi, maximize, n_first, n_polish, f_first):
     """Extremum of ``fn(fid, ·, p)`` on ``[lo, hi]``: ``n_first`` equally spaced samples
     (``f_first``: their values where the caller has them, else an empty array), then parabolas
@@ -481,7 +481,7 @@ def refine_extremum(fid, p, lo, hi, maximize, n_first, n_polish, f_first):
     return best_x, sgn * best_f
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def local_max(fid, p, x, h, n_iter, h_min):
     """Local maximum near ``x`` by parabolas through 3-point stencils, each centred on the
     previous vertex with a half-width equal to the last step (at most the previous half-width,
@@ -504,7 +504,7 @@ def local_max(fid, p, x, h, n_iter, h_min):
     return x, ok
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stationary(fid, p, x, dx):
     """No larger value a little to either side of ``x`` (and the value there)."""
     f0 = fn(fid, x - dx, p)
@@ -514,7 +514,7 @@ def stationary(fid, p, x, dx):
     return (f1 >= f0 - tol) and (f1 >= f2 - tol), f1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def boundary(p, a, b):
     """End of validity of a sequence between ``a`` (valid) and ``b`` (invalid), by Illinois on
     the margin; on the valid side (``a`` where there is no sign change)."""
@@ -533,7 +533,7 @@ def boundary(p, a, b):
 # --------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tangency_root(dx, dy, vx, vy, e, r, sig, rt):
     """Validity of a root ``rt`` of Γσ and what its headings are made of: ``(ok, cx, cy,
     evader_inward, pursuer_inward)`` (the centre ``c = d + v t`` relative to xE and whether each
@@ -559,12 +559,12 @@ def _tangency_root(dx, dy, vx, vy, e, r, sig, rt):
     return ok, cx, cy, e_in, p_in
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _heading(cx, cy, inward):
     return math.atan2(-cy, -cx) if inward else math.atan2(cy, cx)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tangency_quartic(dx, dy, vx, vy, e, r, tmax, sig, roots):
     d2 = dx * dx + dy * dy
     dv = dx * vx + dy * vy
@@ -579,7 +579,7 @@ def _tangency_quartic(dx, dy, vx, vy, e, r, tmax, sig, roots):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tangency(dx, dy, vx, vy, e, r, tmax, tan_t, tan_the, tan_thp, tan_ok, roots):
     """Roots in (0, t_max] of ``Γσ(t) = |d + v t|² - (t²/2 + σ e t + r)²`` (σ = -1: eq. (queq),
     internal; σ = +1: external) and their tangency points, into the length-8 arrays."""
@@ -595,7 +595,7 @@ def tangency(dx, dy, vx, vy, e, r, tmax, tan_t, tan_the, tan_thp, tan_ok, roots)
             tan_ok[q] = ok
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def best_tangency(dx, dy, vx, vy, e, r, tmax, roots):
     """The latest valid tangency root and its headings: ``(t, θE, θP)`` (``t = -inf`` if none)."""
     best = -INF
@@ -616,7 +616,7 @@ def best_tangency(dx, dy, vx, vy, e, r, tmax, roots):
     return best, _heading(cx, cy, e_in), _heading(cx, cy, p_in)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sat_contact(p, c_th, c_o, c_p, c_tcap, c_per, n_comp, n_samp, skip_thp, skip_tau, below, stop):
     """First meeting of the evader line ``(p[P_UEX], p[P_UEY])`` with a saturated trajectory.
 
@@ -694,7 +694,7 @@ def sat_contact(p, c_th, c_o, c_p, c_tcap, c_per, n_comp, n_samp, skip_thp, skip
     return best_t, best_th
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def first_contact(
     p,
     tmax,
@@ -753,7 +753,7 @@ _ZOOM_OFFS = np.linspace(-1.0, 1.0, 9)
 _GOLD = 0.5 * (math.sqrt(5.0) - 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def thrust_grid(p, grid):
     """The thrust headings the dilated first contact scans, sorted, with their cyclic
     neighbours and the saturated terms there, into ``grid`` (``(9, N_GRID)``: θ, θ_prev, θ_next,
@@ -787,7 +787,7 @@ def thrust_grid(p, grid):
         grid[7, k] = tcap
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def golden_min(fid, p, lo, hi, n_iter):
     """Golden-section minimum of ``fn(fid, ·, p)`` on ``[lo, hi]``: ``(x, f)``, the best point
     evaluated (a minimum at a kink or at an end of the bracket is found too)."""
@@ -811,7 +811,7 @@ def golden_min(fid, p, lo, hi, n_iter):
     return x2, f2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _interval_end(p, inner, outer):
     """The end of the interval ``r - |chi| >= 0`` between ``inner`` (inside) and ``outer``.
 
@@ -829,14 +829,14 @@ def _interval_end(p, inner, outer):
     return inner + (root - inner) * (1.0 - 1e-6)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _objective_valid(p, theta):
     chi, s_lo, s_hi, tcap = dilated_terms(p, theta)
     g, inside, late = contact_objective(chi, s_lo, s_hi, tcap, p[P_R])
     return g if (inside and late) else INF
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sat_contact_dilated(p, grid, below, work):
     """``min over θ`` of the valid objective: the first time a coasting trajectory comes within
     r of the evader line in ``p``, and its heading (``inf`` where none does).
@@ -914,7 +914,7 @@ def sat_contact_dilated(p, grid, below, work):
     return best_t, wrap(best_th)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def line_contact(p, tmax, grid, work, roots):
     """``(T, case, θP)`` of the evader line in ``p``: the first time the evader is within r of
     the pursuer's region (``inf`` if none is found), 1 if on the unsaturated arc, else 2, and the

@@ -39,7 +39,7 @@ from baselines.nash._curve import (
 )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _line(p, theta, tmax, grid, work, roots):
     p[P_UEX] = math.cos(theta)
     p[P_UEY] = math.sin(theta)
@@ -47,7 +47,7 @@ def _line(p, theta, tmax, grid, work, roots):
     return (t if math.isfinite(t) else -INF), case, thp
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def search_one(p, seed_the, grid, work, roots):
     """V with capture radius r > 0 by search: ``max over θE`` of :func:`line_contact`.
 
@@ -180,12 +180,12 @@ def search_one(p, seed_the, grid, work, roots):
     return best, best_the, wrap(best_thp), best_case
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def make_radius_workspace():
     return np.empty((9, N_GRID)), np.empty((4, N_GRID)), np.empty(4), np.empty(P_LEN)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def intercept_rows(d, v, e, r, the, out_t, lo, hi):
     """:func:`line_contact` of the evader lines ``the`` (one per state) over the rows."""
     grid, work, roots, p = make_radius_workspace()
@@ -198,7 +198,7 @@ def intercept_rows(d, v, e, r, the, out_t, lo, hi):
         out_t[i] = line_contact(p, tmax, grid, work, roots)[0]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def search_rows(d, v, e, r, seed_the, out_v, out_the, out_thp, out_case, lo, hi):
     """:func:`search_one` over the rows (``seed_the``: point-capture headings)."""
     grid, work, roots, p = make_radius_workspace()
@@ -209,7 +209,7 @@ def search_rows(d, v, e, r, seed_the, out_v, out_the, out_thp, out_case, lo, hi)
         )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _radius_certificate(p, top, grid, work, roots):
     """``(V, θE, θP, case, certified)`` from the top of the dilated contact curve ``top =
     (τ, θE, θP, case, exact)``: V is the top if the exact first contact of its evader line is
@@ -229,7 +229,7 @@ def _radius_certificate(p, top, grid, work, roots):
     return top_val, top_the, thp_c, case_c, True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_radius_one(dx, dy, vx, vy, e, r, ws, rws):
     """``(V, θE, θP, case, tier)`` of one state with capture radius r > 0 (scaled).
 
@@ -265,7 +265,7 @@ def solve_radius_one(dx, dy, vx, vy, e, r, ws, rws):
     return v_, the, thp, case, 3
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def solve_radius_rows(d, v, e, r, out_v, out_the, out_thp, out_case, out_tier, lo, hi):
     """:func:`solve_radius_one` over the rows of ``d``, ``v`` (``(n, 2)`` scaled)."""
     ws = tiers.make_workspace()
@@ -276,7 +276,7 @@ def solve_radius_rows(d, v, e, r, out_v, out_the, out_thp, out_case, out_tier, l
         )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_state(xp, yp, vpx, vpy, xe, ye, accel, vmax, vevader, radius, min_radius, coincident):
     """One raw state, physical units in and out: ``(V, θP, θE, case)`` (the batch path of
     :func:`baselines.nash.solve` for a (6,) state, without its array overhead)."""

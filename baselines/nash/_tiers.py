@@ -89,7 +89,7 @@ from baselines.nash._curve import (
 #   behaviour of Z at the ends of a component is smooth in φ.
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _set_seq(p, lo, hi, per, kind):
     p[P_LO] = lo
     p[P_HI] = hi
@@ -97,7 +97,7 @@ def _set_seq(p, lo, hi, per, kind):
     p[P_KIND] = kind
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _nb_phi(phi, j, jn, step, per):
     """φ of the neighbour ``jn = j + step`` of sample ``j``, unwrapped across the seam of a
     periodic sequence (``± 2π``), so that the bracket between them is one sampling step."""
@@ -107,7 +107,7 @@ def _nb_phi(phi, j, jn, step, per):
     return phi[jn]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _refine_top(p, phi, br, tau, ok, n, per, j):
     """Refine the best sample ``j`` of a saturated sequence to the maximum of τ.
 
@@ -185,7 +185,7 @@ def _refine_top(p, phi, br, tau, ok, n, per, j):
     return good, tau_r, the_r, x_r
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def top_fast(p, sq, n_seq, have_the, tmax, tan, roots):
     """Highest point of Z: ``(τ, θE, θP, case, exact)`` (``τ = -inf`` where Z is empty).
 
@@ -245,7 +245,7 @@ def top_fast(p, sq, n_seq, have_the, tmax, tan, roots):
     return top_val, top_the, wrap(top_thp), top_case, exact
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def certify(p, tmax, sq, n_seq, have_the, comps, n_comp, n_samp, tan, roots):
     """Top of Z and its certificate: V <= max τ over Z, so if the top point's evader line meets
     nothing earlier, V is that maximum. Its own contact is skipped (saturated tops) or found
@@ -284,7 +284,7 @@ def certify(p, tmax, sq, n_seq, have_the, comps, n_comp, n_samp, tan, roots):
 # --------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def make_workspace():
     """Scratch arrays of the first tier (one set per thread)."""
     k = N_UNIFORM
@@ -311,7 +311,7 @@ def make_workspace():
     return comps, sq, tan, np.empty(4), np.empty(P_LEN), np.empty(k)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def uniform_grid(dx, dy, vx, vy, e, r, ws):
     """The saturated part of Z on one uniform grid of thrust headings (the first tier), into the
     workspace; whether the grid can be trusted: the valid samples of the larger root form at
@@ -369,7 +369,7 @@ def uniform_grid(dx, dy, vx, vy, e, r, ws):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tier_uniform(dx, dy, vx, vy, e, ws):
     """First tier (point capture): :func:`uniform_grid` and its certificate. Returns ``(V, θE,
     θP, case, certified)``."""
@@ -380,7 +380,7 @@ def tier_uniform(dx, dy, vx, vy, e, ws):
     return certify(p, tmax, sq, 2, False, comps, 1, N_UNIFORM, tan, roots)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sat_components(p, n_coarse):
     """The saturated part of Z in θP: its components and dense samples (second and third tier).
 
@@ -539,7 +539,7 @@ def sat_components(p, n_coarse):
     return m, lo, hi, per, (th, o_, p_, tcap_, t_hi, t_lo, ok_hi, ok_lo, s_phi, the_hi, the_lo)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sat_sequences(m, lo, hi, per, samples, n_arc_max):
     """Sequences of the saturated part (open components as loops: larger root forward, smaller
     back; periodic components as one sequence per root), with room for ``n_arc_max`` more."""
@@ -597,13 +597,13 @@ def sat_sequences(m, lo, hi, per, samples, n_arc_max):
     return s, (phi, br, tau, the, ok, s_lo, s_hi, s_per, kind, length)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _comps_of(samples, per):
     th, o_, p_, tcap_ = samples[0], samples[1], samples[2], samples[3]
     return th, o_, p_, tcap_, per
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tier_block(p, block, ws):
     """Second tier: component-adaptive sampling of the saturated part (``block``: the
     :func:`sat_components` of the state in ``p``), same certificate."""
@@ -615,7 +615,7 @@ def tier_block(p, block, ws):
     return certify(p, tmax, sq, n_seq, True, comps, m, samples[0].shape[1], tan, roots)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def arc_sequences(p, tmax, tan_t, sq, s0):
     """Append the circular-arc part of Z to the sequences from index ``s0``: one loop per
     interval between consecutive tangency roots where the circles meet (intersection +1 forward
@@ -665,7 +665,7 @@ def arc_sequences(p, tmax, tan_t, sq, s0):
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _extremum_flags(vals, ok, n, j):
     """Whether sample ``j`` is a local maximum / minimum of ``vals`` along the (circular)
     sequence among valid triples; differences at rounding level count as flat and the ends of a
@@ -683,7 +683,7 @@ def _extremum_flags(vals, ok, n, j):
     return (s1 >= 0 and s2 <= 0 and moves), (s1 <= 0 and s2 >= 0 and moves)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _push(buf, count, the, hint):
     """Append a candidate evader heading and the time of the point of Z it comes from (the
     order in which candidates are tried) to a growable ``(2, cap)`` buffer."""
@@ -696,7 +696,7 @@ def _push(buf, count, the, hint):
     return buf, count + 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _refine_sides(p, phi, br, ok, the, n, per, j, fid, maximize, cand, nc, fold):
     """Refine an extremum of τ (``F_SEQ_TAU``) or θE (``F_SEQ_THE``) next to sample ``j`` on
     each neighbouring segment of the same branch; append the evader headings found (``± FOLD_EPS``
@@ -721,7 +721,7 @@ def _refine_sides(p, phi, br, ok, the, n, per, j, fid, maximize, cand, nc, fold)
     return cand, nc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _unwrap_row(the, n, out):
     """``np.unwrap`` of ``the[:n]`` (discontinuity π, period 2π) into ``out``."""
     out[0] = the[0]
@@ -738,7 +738,7 @@ def _unwrap_row(the, n, out):
         out[k] = the[k] + corr
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def full_search(p, block, tan, roots):
     """V = max of the first-contact time over the candidate evader headings: smooth maxima of τ
     along Z, tangency points, and both sides of every fold and run end of the sampled branches
@@ -888,7 +888,7 @@ def full_search(p, block, tan, roots):
     return best, best_the, best_thp, best_case
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_point_one(dx, dy, vx, vy, e, ws):
     """``(V, θE, θP, case, tier)`` of one state (scaled units, point capture).
 
@@ -911,7 +911,7 @@ def solve_point_one(dx, dy, vx, vy, e, ws):
     return v, the, thp, case, 3
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def solve_point_rows(d, v, e, out_v, out_the, out_thp, out_case, out_tier, lo, hi):
     """:func:`solve_point_one` over the rows ``lo:hi`` of ``d``, ``v`` (``(n, 2)`` scaled); the
     GIL is released, so threads can share a batch (:func:`baselines.numerics.run_rows`)."""
@@ -925,7 +925,7 @@ def solve_point_rows(d, v, e, out_v, out_the, out_thp, out_case, out_tier, lo, h
         out_tier[i] = tier
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def intercept_point_rows(d, v, e, the, out_t, lo, hi):
     """The exact first contact (point capture) of the evader line ``the[i]`` of each state."""
     ws = make_workspace()

@@ -25,7 +25,7 @@
 #   self_play     --self-play only: `mix` = fraction of the envs that play the other role's frozen
 #                 latest policy; the rest play `opponent` (1.0: the frozen policy only)
 
-pe_env/Pursuer-v0:
+pe_env/Pursuer-v1:
   # session 5: no "straight" (a memoryless pursuer cannot tell a random line's heading from the
   # state) and starts at 1-5 m (the close-range states carry the mean T/V; validation still draws
   # from the evaluation's 1-10 m): mean T/V 1.064-1.073 on four seeds (1.074-1.133 before)
@@ -33,12 +33,13 @@ pe_env/Pursuer-v0:
   n_envs: 64
   n_timesteps: 2000000
   shaping: nash_table
-  curriculum: {start: 0.2, end: 0.05, fraction: 0.6}
+  curriculum: null   # the game's own radius throughout (a curriculum ending below 0.125 would
+                     # train in a game without a finite feedback value)
   env_kwargs:
     dt: 0.05   # training only: 5x fewer decisions per episode; the policy acts at any dt
     max_time: 20.0
     initial_distance: [1.0, 5.0]   # training starts only; eval.initial_distance is [1, 10]
-    params: {pursuer_max_accel: 1.0, pursuer_max_speed: 2.0, evader_max_speed: 0.5, capture_radius: 0.1}
+    params: {pursuer_max_accel: 1.0, pursuer_max_speed: 2.0, evader_max_speed: 0.5, capture_radius: 0.2}
   features: {position_scale: 5.0, speed_scale: 2.0}
   policy_kwargs:
     net_arch: {pi: [128, 128], vf: [128, 128]}
@@ -62,7 +63,7 @@ pe_env/Pursuer-v0:
   checkpoint: {freq: 100000, keep: 3}
   self_play: {mix: 0.5}
 
-pe_env/Evader-v0:
+pe_env/Evader-v1:
   opponent: nash
   n_envs: 64
   n_timesteps: 2000000
@@ -71,7 +72,7 @@ pe_env/Evader-v0:
   env_kwargs:
     dt: 0.01
     max_time: 20.0
-    params: {pursuer_max_accel: 1.0, pursuer_max_speed: 2.0, evader_max_speed: 0.5, capture_radius: 0.1}
+    params: {pursuer_max_accel: 1.0, pursuer_max_speed: 2.0, evader_max_speed: 0.5, capture_radius: 0.2}
   features: {position_scale: 5.0, speed_scale: 2.0}
   policy_kwargs:
     net_arch: {pi: [128, 128], vf: [128, 128]}
