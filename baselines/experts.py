@@ -4,7 +4,7 @@ Where a shipped HJI grid serves the game (:func:`baselines.truth.serving_grid`: 
 Scenario II's bounds at radius 0.2, and any game with the same similarity key), the experts are
 the grid's own feedback controls, :class:`baselines.hji.HJIPursuer` and
 :class:`baselines.hji.HJIEvader`: against them the exploitability searches found nothing beyond
-the grid's bracket (``python -m baselines.exploit --table``). Elsewhere the pursuer falls back to
+the grid's bracket (``python -m training.exploitability``). Elsewhere the pursuer falls back to
 :class:`baselines.policies.NashPursuer` (the Nash plan, then the fastest interception of the
 evader's observed course, with the capture guarantee where it starts) and the evader to
 :class:`baselines.policies.NashEvader` (the paper's strategy re-planned every step); both are

@@ -1,10 +1,10 @@
 """A classical guidance-law pursuer: fly at full speed toward the straight-line intercept point.
 
-The evader's velocity is not part of the game state, so the pursuer estimates it from the change
-of the evader's position between two calls (``dt`` apart; the environments hold each action for
-``dt``). Before it has two positions (at :meth:`InterceptGuidance.reset`, and without ``dt``) it
-assumes the evader flees along the line of sight at ``evader_max_speed``. With the evader at ``e``
-moving at ``w`` and the pursuer at ``p``:
+The evader's velocity is not part of the game state, so the pursuer estimates it from two
+consecutive states (``dt`` apart; the environments hold each action for ``dt``) with
+:class:`pe_env.policy.EvaderTracker`. Before it has two (at :meth:`InterceptGuidance.reset`, and
+after a jump: a new episode without ``reset``) it assumes the evader flees along the line of
+sight at ``evader_max_speed``. With the evader at ``e`` moving at ``w`` and the pursuer at ``p``:
 
 * far out, the intercept time ``t`` is the positive root of ``|e + w t - p| = v̄P t`` and the
   pursuer steers its velocity toward ``v̄P`` times the unit vector to the intercept point
@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pe_env.params import GameParams
-from pe_env.policy import as_state_batch
+from pe_env.policy import EvaderTracker, as_state_batch, require_dt
 
 __all__ = ["InterceptGuidance", "intercept_point"]
 
@@ -79,7 +79,9 @@ class InterceptGuidance:
             states and as the velocity loop's time constant; without it the evader is assumed to
             flee along the line of sight and the thrust is always full.
 
-    ``reset(states, mask)`` forgets the evader positions of the rows that restart.
+    ``reset(states, mask)`` forgets the rows that restart (and a row whose evader jumps starts
+    over); the evader's velocity comes from :class:`pe_env.policy.EvaderTracker`, the same on
+    raw and canonical states. It needs ``dt`` (a ``TypeError`` without it).
     """
 
     role = "pursuer"
@@ -88,45 +90,35 @@ class InterceptGuidance:
         self, params: GameParams, dt: float | None = None, end_game_time: float | None = None
     ) -> None:
         self.params = params
-        self.dt = dt
+        self.dt = require_dt(dt, type(self).__name__)
         if end_game_time is None:
             end_game_time = 0.5 * params.pursuer_max_speed / params.pursuer_max_accel
         self.end_game_time = float(end_game_time)
-        self._last_evader: FloatArray | None = None
+        self._tracker = EvaderTracker(params, self.dt)
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
         batch, _ = as_state_batch(states)
-        if mask is None or self._last_evader is None or len(self._last_evader) != len(batch):
-            self._last_evader = np.full((len(batch), 2), np.nan)
-        else:
-            self._last_evader[np.asarray(mask, dtype=bool).reshape(-1)] = np.nan
+        self._tracker.forget(len(batch), mask)
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
         p = self.params
         pursuer, velocity, evader = batch[:, 0:2], batch[:, 2:4], batch[:, 4:6]
-        if self._last_evader is None or len(self._last_evader) != len(batch):
-            self.reset(batch)
-        assert self._last_evader is not None
         los = evader - pursuer
         distance = np.linalg.norm(los, axis=1, keepdims=True)
         los = np.divide(los, distance, out=np.zeros_like(los), where=distance > 0.0)
         fleeing = p.evader_max_speed * los
-        if self.dt is None:
-            estimate = fleeing
-        else:
-            estimate = (evader - self._last_evader) / self.dt
-            unknown = ~np.isfinite(estimate).all(axis=1)
-            estimate[unknown] = fleeing[unknown]
-            speed = np.linalg.norm(estimate, axis=1, keepdims=True)  # clip rounding above v̄E
-            estimate *= np.minimum(1.0, p.evader_max_speed / np.maximum(speed, 1e-300))
-        self._last_evader = evader.copy()
+        estimate = self._tracker.observe(batch)
+        unknown = ~np.isfinite(estimate).all(axis=1)
+        estimate[unknown] = fleeing[unknown]
+        speed = np.linalg.norm(estimate, axis=1, keepdims=True)  # clip rounding above v̄E
+        estimate *= np.minimum(1.0, p.evader_max_speed / np.maximum(speed, 1e-300))
         point, t_line = intercept_point(pursuer, evader, estimate, p.pursuer_max_speed)
         # far out: steer the velocity to full speed toward the intercept point
         aim = point - pursuer
         norm = np.linalg.norm(aim, axis=1, keepdims=True)
         aim = np.divide(aim, norm, out=los.copy(), where=norm > 0.0)
-        gain = p.pursuer_max_accel * (self.dt if self.dt is not None else 1e-12)
+        gain = p.pursuer_max_accel * self.dt
         steer = (p.pursuer_max_speed * aim - velocity) / gain
         # end game (full thrust meets the evader no later than flying at full speed would):
         # thrust along the zero-effort miss, the evader's position at the thrust intercept time
@@ -138,6 +130,7 @@ class InterceptGuidance:
         thrust = np.where(end_game[:, None], zem, steer)
         thrust_norm = np.linalg.norm(thrust, axis=1, keepdims=True)
         thrust = np.where(thrust_norm > 1.0, thrust / np.maximum(thrust_norm, 1e-300), thrust)
+        self._tracker.commanded(thrust)
         return thrust[0] if single else thrust
 
     def __repr__(self) -> str:

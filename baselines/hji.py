@@ -1,9 +1,9 @@
 """The feedback game's value on a grid: a symmetry-reduced HJI time-to-capture solver.
 
 The paper's V (:func:`baselines.nash.solve`) is the value of the game in which the evader commits
-to a straight line at the start (``PAPER_NOTES.md`` item 4); this module computes the value of the
-game in which *both* players use feedback, by dynamic programming on a grid, bracketed by an upper
-and a lower discrete game.
+to a straight line at the start (``docs/paper.md``, closed loop, item 3); this module computes the
+value of the game in which *both* players use feedback, by dynamic programming on a grid,
+bracketed by an upper and a lower discrete game.
 
 Reduction. The game is invariant under translations, rotations and reflections of the plane, so
 its value depends on three numbers: the distance ``rho = |xE - xP| >= r`` and the pursuer's
@@ -29,7 +29,7 @@ contraction, whatever the order).
 
 Public API: :func:`feedback_value` (NumPy only, from a cached grid), :class:`HJIPursuer` and
 :class:`HJIEvader` (the scheme's own arg-min / arg-max, NumPy only), :func:`solve_grid` and
-:func:`solve_grid_4d` (need numba: ``pip install -e ".[hji]"``), :class:`HJIGrid` (save/load),
+:func:`solve_grid_4d` (compiled with numba), :class:`HJIGrid` (save/load),
 and the command ``python -m baselines.hji`` (solve, study, compare, cross-check).
 """
 
@@ -86,8 +86,8 @@ def _kernels():
         kernels = importlib.import_module("baselines._hji_kernels")
     except ImportError as error:  # pragma: no cover - exercised only without numba
         raise ImportError(
-            "solving an HJI grid needs numba: pip install -e '.[hji]' (interpolating a cached "
-            f"grid with feedback_value does not): {error}"
+            "solving an HJI grid needs numba (a core dependency: pip install numba; "
+            f"interpolating a cached grid with feedback_value does not): {error}"
         ) from error
     return kernels
 
@@ -894,7 +894,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     print("|---|---|---|---|" + "---|" * len(args.pursuers))
     for label, params, states in cases:
         grid = next((g for g in grids if _same_key(g.params, params)), None)
-        fv = feedback_value(states, params, grid=grid)
+        try:
+            fv = feedback_value(states, params, grid=grid)
+        except ValueError as error:  # no grid serves this game: say so and go on
+            print(f"| {label} | - | {error} |", flush=True)
+            continue
         value = np.atleast_1d(solve(states, params.replace(capture_radius=0.0)).capture_time)
         found = {}
         for name in args.pursuers:
@@ -977,7 +981,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     st.set_defaults(func=_cmd_study)
     c = sub.add_parser("compare", help="feedback value vs paper's V vs exploitability")
     c.add_argument("--grid", nargs="*", default=None, help="saved grids (default: the cache)")
-    c.add_argument("--scenarios", nargs="*", default=["I", "II"], choices=sorted(SCENARIOS))
+    c.add_argument("--scenarios", nargs="*", default=["II"], choices=sorted(SCENARIOS))
     c.add_argument("--random", type=int, default=3)
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--radius", type=float, default=GameParams().capture_radius)

@@ -24,7 +24,8 @@ Planned once at :meth:`reset` and then followed (full thrust along the planned h
 speed cap, then coast: "nash_open_loop", also named "nash_paper_open_loop"), they are how the
 paper's figures were made, and Nash vs Nash then ends at V(x0). Re-planned from the current state
 at every step ("nash_paper"), the paper's pursuer can settle behind the evader at matched
-velocity and never capture (``PAPER_NOTES.md`` item 2), so the "nash" *pursuer* is this project's
+velocity and never capture (``docs/paper.md``, closed loop, item 2), so the "nash" *pursuer* is
+this project's
 :class:`NashPursuer`: the Nash plan at the first step, then the fastest interception of the
 evader's observed course, which captures every evader of the closed-loop suite from Scenario I's
 and II's initial states at radius 0.01 (not every one under Scenario I's bounds from random
@@ -45,7 +46,7 @@ from baselines.guarantee import guaranteed_capture_time, guaranteed_thrust, side
 from baselines.intercept import first_reach
 from baselines.nash import solve, time_to_max_speed
 from pe_env.params import GameParams
-from pe_env.policy import as_state_batch
+from pe_env.policy import EvaderTracker, as_state_batch, require_dt
 
 __all__ = [
     "GovernedNashPursuer",
@@ -151,7 +152,8 @@ class PaperNashPursuer(_Stateless):
     ("nash_paper").
 
     Against an evader that does not follow the Nash line it can trail the evader at matched
-    velocity without ever capturing (``PAPER_NOTES.md`` item 2; ``docs/closed_loop.md``).
+    velocity without ever capturing (``docs/paper.md``, closed loop, item 2;
+    ``docs/closed_loop.md``).
 
     Full thrust along ``theta_P*``; in case 2 full thrust until the plan has the pursuer at its top
     speed, then none (eq. (opst2): ``a_P* = 0`` when ``v_P = v̄_P``), the step that straddles the
@@ -325,9 +327,9 @@ class NashPursuer:
     (:func:`first_reach`): the pursuer's best response to the evader's current course. Capture
     then needs no tie-break of the Nash value: the paper's re-planned pursuer hedges at every step
     against the evader's *best* line, and in the end game (``Γ(t)`` with a double root at
-    ``t = 2 v̄E/āP``, ``PAPER_NOTES.md`` item 2) that hedge has it trail the evader at matched
-    velocity forever; this one commits to the line the evader is actually on, so against a
-    straight line it captures at the line's intercept time (``<= V(x0)``), and an evader that
+    ``t = 2 v̄E/āP``, ``docs/paper.md``, closed loop, item 2) that hedge has it trail the evader
+    at matched velocity forever; this one commits to the line the evader is actually on, so against
+    a straight line it captures at the line's intercept time (``<= V(x0)``), and an evader that
     turns only restarts the interception from the new state.
 
     **End-game governor** (``governor_gain`` finite; off by default because it did not capture
@@ -363,10 +365,12 @@ class NashPursuer:
     cone is never the one the evader is on; ``docs/closed_loop.md`` has the measurements. The
     price of committing is exploitability by late turns (``baselines.exploit``).
 
-    The policy keeps per-row memory (the last evader position, the velocity estimates, whether
-    the evader has turned); ``reset(states, mask)`` forgets the rows of ``mask``. It needs ``dt``
-    (the envs and the rollouts pass it); without ``dt`` it is the paper's pursuer re-planned
-    every step.
+    The policy keeps per-row memory (the last relative position and thrust, the velocity
+    estimates, whether the evader has turned); ``reset(states, mask)`` forgets the rows of
+    ``mask``, and a row whose evader jumps (a new episode without ``reset``) starts over. The
+    velocity comes from :class:`pe_env.policy.EvaderTracker`: the same on raw states and on the
+    canonical states of :func:`pe_env.core.state_from_observation`. It needs ``dt`` (a
+    ``TypeError`` without it; the envs and the rollouts pass theirs).
 
     Args:
         params: the game's bounds.
@@ -384,8 +388,8 @@ class NashPursuer:
             of point capture (:func:`planning_params`).
         guarantee: wherever :func:`baselines.guarantee.guaranteed_capture_time` is finite,
             fly :func:`baselines.guarantee.guaranteed_thrust` instead (capture by that time
-            against every evader; see "Guaranteed end game" above). ``False`` gives the
-            pursuer of sessions 1-7.
+            against every evader; see "Guaranteed end game" above). ``False`` leaves it out
+            (the plan and the interception only).
     """
 
     role = "pursuer"
@@ -410,7 +414,7 @@ class NashPursuer:
         if not (math.isfinite(turn_tolerance) and turn_tolerance > 0.0):
             raise ValueError(f"turn_tolerance must be a finite number > 0, got {turn_tolerance}")
         self.params = params
-        self.dt = dt
+        self.dt = require_dt(dt, type(self).__name__)
         self.radius_aware = bool(radius_aware)
         self.plan_params = planning_params(params, self.radius_aware)
         self.smoothing = float(smoothing)
@@ -420,7 +424,7 @@ class NashPursuer:
             raise ValueError(f"braking must be a share of the thrust in (0, 1], got {braking}")
         self.braking = float(braking)
         self.guarantee = bool(guarantee)
-        self._last: FloatArray | None = None
+        self._tracker = EvaderTracker(params, self.dt)
         self._course: FloatArray | None = None
         self._latest: FloatArray | None = None
         self._first: FloatArray | None = None
@@ -428,40 +432,48 @@ class NashPursuer:
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
         batch, _ = as_state_batch(states)
-        n = len(batch)
-        if mask is None or self._last is None or len(self._last) != n:
-            self._last = np.full((n, 2), np.nan)
+        self._forget(len(batch), mask)
+
+    def _forget(self, n: int, mask: npt.ArrayLike | None) -> None:
+        if mask is None or self._course is None or len(self._course) != n:
+            self._tracker.forget(n)
             self._course = np.full((n, 2), np.nan)
             self._latest = np.full((n, 2), np.nan)
             self._first = np.full((n, 2), np.nan)
             self._turned = np.zeros(n, dtype=bool)
         else:
             rows = np.asarray(mask, dtype=bool).reshape(-1)
-            for memory in (self._last, self._course, self._latest, self._first):
+            self._tracker.forget(n, rows)
+            for memory in (self._course, self._latest, self._first):
                 memory[rows] = np.nan
             self._turned[rows] = False
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
-        if self._last is None or len(self._last) != len(batch):
-            self.reset(batch)
-        assert self._last is not None and self._course is not None and self._turned is not None
+        if self._course is None or len(self._course) != len(batch):
+            self._forget(len(batch), None)
+        assert self._course is not None and self._turned is not None
         assert self._latest is not None and self._first is not None
         p = self.params
         governor = math.isfinite(self.governor_gain)
-        if self.dt is not None:
-            observed = (batch[:, 4:6] - self._last) / self.dt
-            fresh = np.isfinite(observed[:, 0])
-            first = fresh & ~np.isfinite(self._course[:, 0])
-            gain = self.dt / (self.smoothing + self.dt)
-            self._course[first] = observed[first]
-            upd = fresh & ~first
-            self._course[upd] += gain * (observed[upd] - self._course[upd])
-            if governor:  # its memory: the first and the latest observed velocity, a turn
-                self._first[first] = observed[first]
-                self._latest[fresh] = observed[fresh]
-                change = np.hypot(*(observed - self._first).T)
-                self._turned |= fresh & (change > self.turn_tolerance * p.evader_max_speed)
+        observed = self._tracker.observe(batch)
+        fresh = np.isfinite(observed[:, 0])
+        # A row whose evader jumped (a new episode without reset, or a moved state) starts over.
+        jumped = ~fresh & np.isfinite(self._course[:, 0])
+        if np.any(jumped):
+            for memory in (self._course, self._latest, self._first):
+                memory[jumped] = np.nan
+            self._turned[jumped] = False
+        first = fresh & ~np.isfinite(self._course[:, 0])
+        gain = self.dt / (self.smoothing + self.dt)
+        self._course[first] = observed[first]
+        upd = fresh & ~first
+        self._course[upd] += gain * (observed[upd] - self._course[upd])
+        if governor:  # its memory: the first and the latest observed velocity, a turn
+            self._first[first] = observed[first]
+            self._latest[fresh] = observed[fresh]
+            change = np.hypot(*(observed - self._first).T)
+            self._turned |= fresh & (change > self.turn_tolerance * p.evader_max_speed)
         known = np.isfinite(self._course[:, 0])
         heading = np.zeros(len(batch))
         if np.any(~known):
@@ -469,7 +481,6 @@ class NashPursuer:
         if np.any(known):
             w = limit_norm(self._course[known], p.evader_max_speed)
             _, heading[known] = first_reach(batch[known], w, p)
-        self._last = batch[:, 4:6].copy()
         thrust = _bang_coast_thrust(batch[:, 2:4], heading, p, self.dt)
         governed = np.flatnonzero(self._turned & known) if governor else ()
         if len(governed):
@@ -479,6 +490,7 @@ class NashPursuer:
             sure = np.flatnonzero(np.isfinite(deadline) & (deadline > 0.0))
             if len(sure):
                 thrust[sure] = guaranteed_thrust(batch[sure], p, deadline[sure])
+        self._tracker.commanded(thrust)
         return _out(thrust, single)
 
     def _govern(self, x: FloatArray, thrust: FloatArray, rows: npt.NDArray[np.intp]) -> FloatArray:

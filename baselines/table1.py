@@ -122,9 +122,15 @@ def _note(row: Row, max_time: float) -> str:
     if math.isinf(row.capture_time) and row.nash_mode == "nash_open_loop":
         return "the plan made at reset for the Nash evader misses an evader that goes elsewhere"
     if math.isinf(row.capture_time):
-        return "no capture: the re-planning pursuer settles behind the evader (PAPER_NOTES item 2)"
+        return (
+            "no capture: the re-planning pursuer settles behind the evader "
+            "(docs/paper.md, closed loop, item 2)"
+        )
     if row.pairing == "nash_vs_nash" and row.nash_mode != "nash_open_loop":
-        return "re-planning is not time-consistent: the evader gains on a new line (items 1, 4)"
+        return (
+            "re-planning is not time-consistent: the evader gains on a new line "
+            "(docs/paper.md, closed loop, items 1 and 3)"
+        )
     return f"differs by {diff:+.3f} s"
 
 

@@ -14,8 +14,8 @@ and prints the median with the min and max, the throughput in states/s and the t
 The single-state figure is the median over ``--singles`` different states, each timed as a
 (6,) input. Batches: the evader uniform in the disk of radius half a natural length (v̄P²/āP)
 around the pursuer, the pursuer's velocity uniform in its speed disk. With the default parameters
-(āP = 1, v̄P = 4, v̄E = 0.3, those of PAPER_NOTES items 3 and 5) half the states are case 1 and
-half case 2.
+(āP = 1, v̄P = 4, v̄E = 0.3, those of the counterexamples in docs/paper.md) half the states are
+case 1 and half case 2.
 
 Re-planning (``--replan N``): the states a policy that re-plans every step sees, i.e. a mixed batch
 advanced by one env step (``--dt``, default 0.01 s) under its own Nash controls (full thrust along
@@ -27,7 +27,7 @@ docs/solver.md), so this is a cold solve of the advanced batch.
 
 ``--radius-effect N`` prints instead how much the capture radius changes V: ``V(r)/V(0)`` and
 ``V(0) - V(r)`` on N initial states of the environment's default distribution
-(``pe_env.core.sample_initial_states`` with ``GameParams()``, r = 0.1 unless ``--radius``), and on
+(``pe_env.core.sample_initial_states`` with ``GameParams()``, r = 0.2 unless ``--radius``), and on
 N closer ones (distance 0.2 to 1).
 
 ``--compare PATH`` loads a second solver module from PATH (``tests/reference/nash_numpy.py`` is the

@@ -49,6 +49,7 @@ __all__ = [
     "action_components",
     "checked_actions",
     "default_max_distance",
+    "episode_time",
     "horizon_steps",
     "initial_states",
     "is_truncated",
@@ -59,6 +60,7 @@ __all__ = [
     "sample_initial_states",
     "shaping_reward",
     "state_from_observation",
+    "step_cost",
     "transition",
     "transition_one",
     "validate_action",
@@ -524,6 +526,38 @@ def shaping_reward(
     """Potential-based shaping ``γ Φ(s') - Φ(s)`` (Ng et al.) added to the pursuer's reward; the
     caller passes ``Φ(s') = 0`` at capture. Elementwise, on scalars or arrays."""
     return shaping_gamma * next_potential - potential
+
+
+def episode_time(
+    steps: int | npt.NDArray[np.integer],
+    elapsed: float | FloatArray,
+    captured: bool | BoolArray,
+    dt: float,
+) -> float | FloatArray:
+    """The episode's time after ``steps`` steps, the last of which lasted ``elapsed``:
+    ``steps * dt``, or on the capture step ``(steps - 1) * dt + elapsed``. Products, not a running
+    sum of ``dt``: a truncated episode of 6000 steps of 0.01 s ends at 60.0 exactly, and the
+    capture time carries two roundings whatever its length."""
+    if np.ndim(steps) == 0 and np.ndim(elapsed) == 0 and np.ndim(captured) == 0:
+        return (steps - 1) * dt + elapsed if captured else steps * dt
+    steps = np.asarray(steps)
+    return np.where(captured, (steps - 1) * dt + elapsed, steps * dt)
+
+
+def step_cost(
+    time: float | FloatArray,
+    clock: float | FloatArray,
+    elapsed: float | FloatArray,
+    final: bool | BoolArray,
+) -> float | FloatArray:
+    """The time a step charges (the pursuer's reward is minus it): ``elapsed``, and on the
+    episode's last step (capture or truncation) ``time - clock``, where ``time`` is
+    :func:`episode_time` and ``clock`` the running sum of the earlier steps' charges. So the
+    rewards summed in order give exactly ``-time`` (``clock`` and ``time`` are within a step of
+    each other: the difference is exact, and so is the sum it completes)."""
+    if np.ndim(time) == 0 and np.ndim(final) == 0:
+        return time - clock if final else elapsed
+    return np.where(final, time - clock, elapsed)
 
 
 def is_truncated(

@@ -246,6 +246,7 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         self._np_random: np.random.Generator | None = None
         self._state: core.State | None = None
         self._steps = 0
+        self._clock = 0.0  # the running sum of the steps' charges (core.step_cost)
         self._time = 0.0
         self._capture_time: float | None = None
         self._potential = 0.0
@@ -310,6 +311,7 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         self.params = params
         self._state = tuple(state.tolist())
         self._steps = 0
+        self._clock = 0.0  # the running sum of the steps' charges (core.step_cost)
         self._time = 0.0
         self._capture_time = None
         self._potential = potential
@@ -346,18 +348,21 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         next_state, captured, elapsed = core.transition_one(
             self._state, pursuer_action, evader_action, self.dt, self.params
         )
-        reward = core.pursuer_reward(elapsed, captured, self.capture_bonus)
+        self._steps += 1
+        time = float(core.episode_time(self._steps, elapsed, captured, self.dt))
+        truncated = core.is_truncated(self._steps, captured, self.max_steps)
+        paid = float(core.step_cost(time, self._clock, elapsed, captured or truncated))
+        reward = core.pursuer_reward(paid, captured, self.capture_bonus)
         if self.reward_shaping is not None:
             potential = 0.0 if captured else self._phi(next_state)
             reward = reward + core.shaping_reward(self._potential, potential, self.shaping_gamma)
             self._potential = potential
 
         self._state = next_state
-        self._steps += 1
-        self._time += elapsed
+        self._clock += paid
+        self._time = time
         if captured:
             self._capture_time = self._time
-        truncated = core.is_truncated(self._steps, captured, self.max_steps)
         if captured or truncated:
             self.agents = []
         if self._renderer is not None:

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import math
 from collections.abc import Callable
 from typing import Any, Literal, Protocol, runtime_checkable
 
@@ -39,6 +40,7 @@ import numpy.typing as npt
 from pe_env.params import GameParams
 
 __all__ = [
+    "EvaderTracker",
     "Policy",
     "RandomPolicy",
     "StraightPolicy",
@@ -46,6 +48,7 @@ __all__ = [
     "make_policy",
     "register_opponent",
     "registered_opponents",
+    "require_dt",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -153,6 +156,85 @@ class StraightPolicy:
         assert self._heading is not None
         actions = self._heading.copy()
         return actions[0] if single else actions
+
+
+def require_dt(dt: float | None, who: str) -> float:
+    """``dt`` as a positive float, or ``TypeError``: a policy that estimates the evader's motion
+    from states one step apart is another policy without it (the envs and the rollouts pass
+    theirs: ``make_policy(..., dt=...)``)."""
+    if dt is None:
+        raise TypeError(
+            f"{who} needs dt, the control period of the game it plays (it estimates the "
+            f"evader's velocity from states one step apart): {who}(params, dt=0.01); the envs and "
+            f"rollouts pass theirs when built from a name"
+        )
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"{who}: dt must be a positive number of seconds, got {dt!r}")
+    return float(dt)
+
+
+class EvaderTracker:
+    """The evader's velocity, seen from consecutive states, the same in any frame.
+
+    A pursuer policy that calls :meth:`observe` with each state batch it acts on, and
+    :meth:`commanded` with the thrust it returns, gets per row the evader's velocity over the
+    last step: the change of the relative position ``xE - xP`` plus the pursuer's own
+    displacement under that thrust (the closed form of :func:`pe_env.dynamics.pursuer_motion`),
+    over ``dt``. Only the relative position and the pursuer's velocity enter, so raw states and
+    the canonical states of :func:`pe_env.core.state_from_observation` (the pursuer at the
+    origin) give the same velocities. A row whose evader would have moved faster than ``v̄E``
+    (1e-6 relative) has started a new episode or been moved: its memory is forgotten (NaN), as
+    by :meth:`forget`.
+    """
+
+    def __init__(self, params: GameParams, dt: float) -> None:
+        self.params = params
+        self.dt = dt
+        self._rel: FloatArray | None = None
+        self._vel: FloatArray | None = None
+        self._thrust: FloatArray | None = None
+
+    def forget(self, n: int, rows: npt.ArrayLike | None = None) -> None:
+        """Forget rows (a bool mask, or all with None) of a batch of ``n``."""
+        if rows is None or self._rel is None or len(self._rel) != n:
+            self._rel = np.full((n, 2), np.nan)
+            self._vel = np.full((n, 2), np.nan)
+            self._thrust = np.full((n, 2), np.nan)
+        else:
+            rows = np.asarray(rows, dtype=bool).reshape(-1)
+            for memory in (self._rel, self._vel, self._thrust):
+                memory[rows] = np.nan
+
+    def observe(self, batch: FloatArray) -> FloatArray:
+        """The evader's velocity over the last step per row, ``(N, 2)``; NaN where unknown (the
+        first state of an episode, or after a jump)."""
+        from pe_env.dynamics import pursuer_motion
+
+        n = len(batch)
+        if self._rel is None or len(self._rel) != n:
+            self.forget(n)
+        assert self._rel is not None and self._vel is not None and self._thrust is not None
+        rel = batch[:, 4:6] - batch[:, 0:2]
+        seen = np.isfinite(self._thrust[:, 0])
+        w = np.full((n, 2), np.nan)
+        if np.any(seen):
+            moved, _ = pursuer_motion(
+                np.zeros((int(seen.sum()), 2)), self._vel[seen], self._thrust[seen], self.dt,
+                self.params.pursuer_max_speed,
+            )  # fmt: skip
+            w[seen] = (rel[seen] - self._rel[seen] + moved) / self.dt
+            fast = np.hypot(w[:, 0], w[:, 1]) > self.params.evader_max_speed * (1.0 + 1e-6)
+            w[fast] = np.nan
+        self._rel = rel
+        self._vel = batch[:, 2:4].copy()
+        self._thrust = np.full((n, 2), np.nan)
+        return w
+
+    def commanded(self, thrust: FloatArray) -> None:
+        """The unit-disk thrust returned for the batch last observed (scaled by ``āP`` here)."""
+        self._thrust = np.asarray(thrust, dtype=np.float64).reshape(-1, 2) * (
+            self.params.pursuer_max_accel
+        )
 
 
 # name -> {role: factory or "module:attr" or None}

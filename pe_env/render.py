@@ -5,10 +5,13 @@ One :class:`Renderer` serves every environment: it keeps the trails of the episo
 into an RGB array (``"rgb_array"``) or into a window (``"human"``, which also works headless with
 ``SDL_VIDEODRIVER=dummy``).
 
-The view is a square that follows both trails, with a grid at round spacings. The pursuer is red,
-with its capture radius (a thin circle, at least one pixel) and its velocity as an arrow showing
-where it would be in one second; the evader is blue. The text gives the episode time and, once
-captured, the capture time.
+The view is a square fixed for the episode, so that a video of it does not zoom: at reset it is
+centred between the agents and wide enough for the chase the bounds allow (the distance, the
+evader's run at ``v̄E`` while the pursuer closes at ``v̄P - v̄E``, the pursuer's braking
+distance); only if an agent leaves it does it grow, once, by half. A grid at round spacings.
+The pursuer is a red dot inside its capture circle (drawn over the dot, which shrinks to stay
+inside it) with its velocity as an arrow showing where it would be in one second; the evader is
+blue. The text gives the episode time and, once captured, the capture time.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ _PURSUER = (200, 40, 40)
 _PURSUER_TRAIL = (235, 150, 150)
 _EVADER = (40, 80, 200)
 _EVADER_TRAIL = (150, 170, 235)
+_CAPTURE = (110, 0, 0)
 _TEXT = (20, 20, 20)
 # Seconds of travel the pursuer's velocity arrow shows.
 _ARROW_TIME = 1.0
@@ -75,16 +79,43 @@ class Renderer:
         self.size = size
         self._pursuer_trail: list[tuple[float, float]] = []
         self._evader_trail: list[tuple[float, float]] = []
+        self._view: tuple[np.ndarray, float] | None = None  # (lower-left corner, side)
+        self._first: np.ndarray | None = None  # the episode's first state
         self._pygame: Any = None
         self._window: Any = None
         self._clock: Any = None
         self._font: Any = None
 
     def reset(self, state: npt.NDArray[np.float64]) -> None:
-        """Start new trails at ``state`` (6,)."""
+        """Start new trails at ``state`` (6,); the next frame fixes the episode's view."""
         self._pursuer_trail = []
         self._evader_trail = []
+        self._view = None
+        self._first = np.array(state, dtype=np.float64)
         self.record(state)
+
+    @property
+    def view(self) -> tuple[npt.NDArray[np.float64], float] | None:
+        """The current frame's view, ``(lower-left corner, side)`` in metres (None before the
+        episode's first frame)."""
+        return self._view
+
+    @staticmethod
+    def initial_view(
+        state: npt.NDArray[np.float64], params: GameParams
+    ) -> tuple[npt.NDArray[np.float64], float]:
+        """The episode's view from its first state: ``(lower-left corner, side)`` in metres."""
+        pursuer, evader = np.asarray(state[0:2], float), np.asarray(state[4:6], float)
+        distance = float(np.hypot(*(evader - pursuer)))
+        closing = params.pursuer_max_speed - params.evader_max_speed
+        speed = float(np.hypot(*state[2:4]))
+        braking = speed**2 / (2.0 * params.pursuer_max_accel)
+        chase = params.evader_max_speed * (
+            distance / closing + params.pursuer_max_speed / params.pursuer_max_accel
+        )
+        half = max(0.5 * distance + chase + braking, 2.0 * params.capture_radius, 0.5) * 1.15
+        center = (pursuer + evader) / 2.0
+        return center - half, 2.0 * half
 
     def record(self, state: npt.NDArray[np.float64]) -> None:
         """Extend the trails to ``state`` (6,)."""
@@ -139,12 +170,17 @@ class Renderer:
     ) -> None:
         pygame = self._pygame
         tip = state[0:2] + _ARROW_TIME * state[2:4]
-        points = np.array([*self._pursuer_trail, *self._evader_trail, state[0:2], state[4:6], tip])
-        lo, hi = points.min(axis=0), points.max(axis=0)
-        span = max(float(np.max(hi - lo)), 4.0 * params.capture_radius, 1.0) * 1.2
-        center = (lo + hi) / 2.0
+        if self._view is None:
+            first = self._first if self._first is not None else state
+            self._view = self.initial_view(first, params)
+        origin, span = self._view
+        agents = np.array([state[0:2], state[4:6]])
+        if np.any(agents < origin) or np.any(agents > origin + span):  # grow, by half
+            lo, hi = np.minimum(agents.min(0), origin), np.maximum(agents.max(0), origin + span)
+            span = 1.5 * float(np.max(hi - lo))
+            origin = (lo + hi) / 2.0 - span / 2.0
+            self._view = (origin, span)
         scale = self.size / span
-        origin = center - span / 2.0
 
         def to_screen(xy: Any) -> tuple[int, int]:
             x = (float(xy[0]) - origin[0]) * scale
@@ -169,10 +205,12 @@ class Renderer:
 
         pursuer, evader = state[0:2], state[4:6]
         radius_px = max(1, round(params.capture_radius * scale))
-        pygame.draw.circle(surface, _PURSUER, to_screen(pursuer), radius_px, 1)
         self._arrow(surface, to_screen(pursuer), to_screen(tip))
         pygame.draw.circle(surface, _EVADER, to_screen(evader), 5)
-        pygame.draw.circle(surface, _PURSUER, to_screen(pursuer), 6)
+        # The dot stays inside the capture circle, which is drawn over it.
+        centre = to_screen(pursuer)
+        pygame.draw.circle(surface, _PURSUER, centre, max(1, min(6, radius_px - 3)))
+        pygame.draw.circle(surface, _CAPTURE, centre, radius_px, 2 if radius_px > 3 else 1)
 
         lines = [
             (f"t = {time:.2f} s", _TEXT),

@@ -182,7 +182,7 @@ def batch_rollout(
         rows = np.flatnonzero(live)
         step = core.transition(states[rows], u[rows], w[rows], dt, params)
         states[rows] = step.state
-        time[rows] += step.elapsed
+        time[rows] = core.episode_time(steps + 1, step.elapsed, step.captured, dt)
         caught = rows[step.captured]
         capture_time[caught] = time[caught]
         live[caught] = False

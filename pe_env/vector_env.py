@@ -106,6 +106,8 @@ class GameBatch:
         self.capture_bonus = penv.capture_bonus
         self.reward_shaping = penv.reward_shaping
         self.shaping_gamma = penv.shaping_gamma
+        if self.reward_shaping is not None:
+            self._probe_potential()
         self.render_mode = None
         self.observation_space = template.observation_space
         self.action_space = template.action_space
@@ -115,6 +117,7 @@ class GameBatch:
         self.states = np.zeros((n, 6))
         self.steps = np.zeros(n, dtype=np.int64)
         self.time = np.zeros(n)
+        self.clock = np.zeros(n)  # the running sum of the steps' charges (core.step_cost)
         self.capture_time = np.full(n, np.nan)
         self.potentials = np.zeros(n)
         self._rngs: list[np.random.Generator | None] = [None] * n
@@ -187,6 +190,7 @@ class GameBatch:
         self.states[index] = states
         self.steps[index] = 0
         self.time[index] = 0.0
+        self.clock[index] = 0.0
         self.capture_time[index] = np.nan
         self.potentials[index] = potentials
         if rows is None:
@@ -215,18 +219,20 @@ class GameBatch:
         else:
             result = core.transition(self.states, opponent_actions, actions, self.dt, self.params)
         captured, elapsed = result.captured, result.elapsed
-        reward = core.pursuer_reward(elapsed, captured, self.capture_bonus)
+        self.steps += 1
+        self.time = core.episode_time(self.steps, elapsed, captured, self.dt)
+        truncated = core.is_truncated(self.steps, captured, self.max_steps)
+        paid = core.step_cost(self.time, self.clock, elapsed, captured | truncated)
+        self.clock = self.clock + paid
+        reward = core.pursuer_reward(paid, captured, self.capture_bonus)
         if self.reward_shaping is not None:
             potentials = np.where(captured, 0.0, self._phi(result.state))
             reward = reward + core.shaping_reward(self.potentials, potentials, self.shaping_gamma)
             self.potentials = potentials
         self.states = result.state
-        self.steps += 1
-        self.time += elapsed
         if captured.any():
             rows = captured.nonzero()[0]
             self.capture_time[rows] = self.time[rows]
-        truncated = core.is_truncated(self.steps, captured, self.max_steps)
         return (reward if self.role == "pursuer" else -reward), captured, truncated
 
     def observations(self) -> npt.NDArray[np.float32]:
@@ -260,6 +266,29 @@ class GameBatch:
                 f"{states[row].tolist()}"
             )
         return values
+
+    # A batch size that cannot be mistaken for the state's length (6) or the position's (2).
+    PROBE_SIZE = 7
+
+    def _probe_potential(self) -> None:
+        """Check the potential on a probe batch, whole and row by row: a potential written for
+        one (6,) state indexes rows (``s[4]`` is the fifth state, not ``xE``) and gives other
+        numbers for the batch than for its rows, even where the shape happens to fit."""
+        from pe_env.core import INITIAL_STATE_DRAWS, initial_states
+
+        rng = np.random.default_rng(0)  # its own generator: the envs' draws are not touched
+        probe = initial_states(
+            rng.random((self.PROBE_SIZE, INITIAL_STATE_DRAWS)), self.params, self.initial_distance
+        )
+        whole = self._phi(probe)
+        rows = np.concatenate([self._phi(probe[i : i + 1]) for i in range(len(probe))])
+        if not np.allclose(whole, rows, rtol=1e-9, atol=1e-12):
+            raise ValueError(
+                "reward_shaping gives a batch of states other potentials than its rows one by "
+                "one: it must map (n, 6) raw states to (n,) potentials, row by row; write it on "
+                "the last axis, e.g. lambda s: -np.hypot(s[..., 4] - s[..., 0], s[..., 5] - "
+                "s[..., 1])"
+            )
 
     @staticmethod
     def _read_only(array: FloatArray) -> FloatArray:
@@ -636,10 +665,35 @@ def make_sb3_vec_env(
     num_envs: int,
     role: Role = "pursuer",
     opponent: str | Policy = "straight",
+    *,
+    seed: int | None = None,
+    monitor: bool = True,
     **kwargs: Any,
 ) -> Any:
-    """A :class:`PursuitEvasionVecEnv` (stable-baselines3 ``VecEnv``) of ``num_envs`` games;
-    ``kwargs`` are :class:`GameBatch`'s."""
+    """``num_envs`` games of ``role`` as a stable-baselines3 ``VecEnv``, ready for ``PPO(...)``.
+
+    Args:
+        num_envs, role, opponent: as :class:`GameBatch` (``kwargs`` are its other arguments:
+            ``params``, ``dt``, ``max_time``, ``reward_shaping``, ...).
+        seed: env ``i`` is seeded with ``seed + i`` at the first ``reset()`` (SB3's
+            ``VecEnv.seed``); None draws fresh entropy.
+        monitor: wrap the batch in SB3's ``VecMonitor`` (the default), so that SB3 logs episode
+            returns and lengths (``rollout/ep_rew_mean``) and ``model.ep_info_buffer`` fills;
+            ``False`` gives the bare :class:`PursuitEvasionVecEnv`.
+
+    SB3 does not take Gymnasium's vector envs (``gymnasium.make_vec``); this is the batched env
+    for it. With the defaults (dt 0.01, 60 s) an episode is up to 6000 steps: a short run ends no
+    episode and logs no episode statistics; ``max_time`` shortens them.
+    """
     from pe_env import vector_env
 
-    return vector_env.PursuitEvasionVecEnv(num_envs, role, opponent, **kwargs)
+    env = vector_env.PursuitEvasionVecEnv(num_envs, role, opponent, **kwargs)
+    if seed is not None:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+            raise TypeError(f"seed must be an int or None, got {seed!r}")
+        env.seed(int(seed))
+    if monitor:
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        env = VecMonitor(env)
+    return env

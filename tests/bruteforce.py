@@ -1,4 +1,6 @@
-"""Brute-force reference for the game value, written from the *definition* (PAPER_NOTES item 3).
+"""Brute-force reference for the game value, written from the *definition*.
+
+The definition is the one of docs/paper.md, "What the value is":
 
     V(x) = sup over evader headings θE of T(θE),
     T(θE) = first time t at which the straight-line evader xE + v̄E t (cos θE, sin θE) lies in the

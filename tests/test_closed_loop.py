@@ -137,8 +137,9 @@ def test_nash_pursuers_capture_the_shipped_ppo_evader_at_the_default_radius(purs
 
 
 def test_paper_pursuer_re_planned_trails_pure_evasion_without_capture():
-    """The failure the suite guards against (PAPER_NOTES item 2): matched velocity, ~2 v̄E²/āP
-    behind, no capture; the "nash" pursuer captures the same evader near V(x0)."""
+    """The failure the suite guards against (docs/paper.md, closed loop, item 2): matched
+    velocity, ~2 v̄E²/āP behind, no capture; the "nash" pursuer captures the same evader near
+    V(x0)."""
     sc = SCENARIOS["II"]
     params = sc.params.replace(capture_radius=0.01)
     # The paper's strategy is point capture (solve with radius 0; the radius-aware solve plays

@@ -119,8 +119,11 @@ def test_expert_opponents_are_registered_and_say_what_they_play():
     p = make_policy("expert", "pursuer", GameParams(), dt=0.01)
     e = make_policy("expert", "evader", GameParams(), dt=0.01)
     assert p.source.startswith("hji") and e.source.startswith("hji")
-    fallback = make_policy("expert", "pursuer", SCENARIOS["I"].params.replace(capture_radius=0.2))
+    other = SCENARIOS["I"].params.replace(capture_radius=0.2)  # no grid serves it
+    fallback = make_policy("expert", "pursuer", other, dt=0.01)
     assert fallback.source.startswith("nash")
+    with pytest.raises(TypeError, match="needs dt"):  # the fallback estimates the evader's motion
+        make_policy("expert", "pursuer", other)
     x = SCENARIOS["II"].initial_state
     from pe_env.rollout import batch_rollout
 

@@ -81,14 +81,19 @@ def test_capture_terminates_both_agents_and_ends_the_episode():
 def test_truncation_at_max_time(max_time, dt, steps):
     penv = parallel_env(params=PARAMS, dt=dt, max_time=max_time)
     penv.reset(options={"state": [0.0, 0.0, 0.0, 0.0, 9.0, 0.0]})
+    paid = []
     for k in range(steps):
         _, rewards, terms, truncs, infos = penv.step({"pursuer": -EAST, "evader": EAST})
         assert not any(terms.values())
         assert all(truncs.values()) == (k == steps - 1)
-        assert rewards == {"pursuer": -dt, "evader": dt}
+        assert rewards["evader"] == -rewards["pursuer"]
+        paid.append(rewards["evader"])
+    assert paid[:-1] == [dt] * (steps - 1)  # the last step completes the sum: ~dt
+    assert paid[-1] == pytest.approx(dt, rel=1e-12)
     assert penv.agents == []
-    assert infos["evader"] == {"time": pytest.approx(steps * dt), "captured": False,
-                               "capture_time": None}  # fmt: skip
+    # The time is steps * dt (a product, not a running sum), and the return is exactly it.
+    assert infos["evader"] == {"time": steps * dt, "captured": False, "capture_time": None}
+    assert sum(paid) == steps * dt
 
 
 def test_capture_bonus_is_paid_on_the_capture_step_only():

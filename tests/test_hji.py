@@ -21,7 +21,7 @@ from pe_env.rollout import batch_rollout
 
 needs_numba = pytest.mark.skipif(
     importlib.util.find_spec("numba") is None,
-    reason="numba is not installed (pip install -e '.[hji]'): the HJI grid cannot be solved",
+    reason="numba is not installed (pip install numba): the HJI grid cannot be solved",
 )
 
 RADIUS_ONE = SCENARIOS["II"].params.replace(capture_radius=1.0)
@@ -32,7 +32,7 @@ TOL = 1e-5
 def coarse() -> hji.HJIGrid:
     """Scenario II's bounds, radius 1.0, 80 x 33 x 17 nodes, h = 0.05, 16 x 8 controls."""
     if importlib.util.find_spec("numba") is None:
-        pytest.skip("numba is not installed (pip install -e '.[hji]')")
+        pytest.skip("numba is not installed (pip install numba)")
     return hji.solve_grid(
         RADIUS_ONE, n_rho=80, n_speed=16, h=0.05, rho_max=15.0, n_thrust=16, n_evader=8, tol=TOL
     )
@@ -58,7 +58,7 @@ def test_coarse_grid_converges_and_brackets(coarse):
     assert np.all(coarse.upper >= coarse.lower - 1e-6 * np.maximum(coarse.upper, 1.0))
     assert np.all(coarse.lower[0] == 0.0)
     fv = hji.feedback_value(SCENARIOS["II"].initial_state, RADIUS_ONE, grid=coarse)
-    # Scenario II at radius 1: 4.87 s on a 31^4 hj_reachability grid (issue 7); same scheme on
+    # Scenario II at radius 1: 4.87 s on a 31^4 hj_reachability grid ; same scheme on
     # the 4-D grid in docs/hji.md.
     assert 4.3 < fv.lower <= fv.upper < 5.0
 

@@ -1,8 +1,9 @@
 """Tests of ``baselines.nash``: the brute-force reference, the paper's numbers, invariances, the
 consistency of the equilibrium headings and the HJI equation (eq. (hji)).
 
-The reference (``tests/bruteforce.py``) implements the definition of the value (PAPER_NOTES item 3)
-with polygons and a rigorous branch and bound over time; it shares no code with the solver.
+The reference (``tests/bruteforce.py``) implements the definition of the value (docs/paper.md,
+"What the value is") with polygons and a rigorous branch and bound over time; it shares no code
+with the solver.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from tests.bruteforce import bang_coast_position, brute_force_value
 REL_TOL = 1e-5
 # Hypothesis examples per property (raise it for a longer search).
 EXAMPLES = int(os.environ.get("NASH_TEST_EXAMPLES", "60"))
-# The counterexample states of PAPER_NOTES items 3 and 5 (āP = 1, v̄P = 4, v̄E = 0.3).
+# The counterexample states of docs/paper.md ("What the value is") (āP = 1, v̄P = 4, v̄E = 0.3).
 NOTES_PARAMS = GameParams(1.0, 4.0, 0.3, 0.0)
 ITEM3 = np.array([0.0, 0.0, -1.01629, -2.64502, -1.77054, -4.58288])
 ITEM5 = np.array([0.0, 0.0, 0.095, -3.11, 0.07, -3.225])
@@ -234,7 +235,7 @@ def test_paper_values(name, expected, case):
 
 
 def test_scenario_values_to_four_decimals():
-    """PAPER_NOTES: the formulas give 2.4367 and 5.4073."""
+    """docs/paper.md: the formulas give 2.4367 and 5.4073."""
     assert abs(value(SCENARIOS["I"].initial_state, SCENARIOS["I"].params) - 2.4367) < 1e-4
     assert abs(value(SCENARIOS["II"].initial_state, SCENARIOS["II"].params) - 5.4073) < 1e-4
 
@@ -680,9 +681,10 @@ def test_hji_residual_along_the_nash_controls(params):
 def test_hamiltonian_min_max_condition():
     """w* maximises ∇V·f everywhere; u* minimises it in case 1 but not in case 2.
 
-    The case-2 failure is the one PAPER_NOTES item 4 anticipates: the paper's HJI check only
-    substitutes the strategies. At Scenario II a different thrust lowers ∇V·f below -1, i.e. the
-    evader's Nash line is intercepted sooner by a pursuer that does not keep one thrust heading.
+    The case-2 failure is the one docs/paper.md (closed loop, item 3) anticipates: the paper's HJI
+    check only substitutes the strategies. At Scenario II a different thrust lowers ∇V·f below -1,
+    i.e. the evader's Nash line is intercepted sooner by a pursuer that does not keep one thrust
+    heading.
     """
     x1, c1 = _smooth_states(P_I, 40, 8)
     x2, _ = _smooth_states(P_II, 40, 9)

@@ -42,16 +42,35 @@ def _random_states(n: int, seed: int = 0) -> np.ndarray:
     return states
 
 
+def _make(cls):
+    """The policy as a user builds it: ``dt`` where it takes one."""
+    return cls(PARAMS, dt=0.01) if cls is NashPursuer else cls(PARAMS)
+
+
+def _advance(states, thrust, evader_velocity, dt):
+    """One step of the game's exact dynamics: the pursuer holds ``thrust`` (unit disk), the evader
+    moves at ``evader_velocity``."""
+    from pe_env.dynamics import pursuer_motion
+
+    out = np.array(states, dtype=np.float64, copy=True)
+    out[:, 0:2], out[:, 2:4] = pursuer_motion(
+        out[:, 0:2], out[:, 2:4], np.asarray(thrust) * PARAMS.pursuer_max_accel, dt,
+        PARAMS.pursuer_max_speed,
+    )  # fmt: skip
+    out[:, 4:6] += np.asarray(evader_velocity) * dt
+    return out
+
+
 @pytest.mark.parametrize("cls", ALL)
 def test_shapes_and_action_bounds(cls):
-    policy = cls(PARAMS)
+    policy = _make(cls)
     states = _random_states(16)
     policy.reset(states)
     batch = policy.act(states)
     assert batch.shape == (16, 2)
     assert np.all(np.isfinite(batch))
     assert np.all(np.linalg.norm(batch, axis=1) <= 1.0 + 1e-12)
-    single_policy = cls(PARAMS)
+    single_policy = _make(cls)
     single_policy.reset(states[3])
     single = single_policy.act(states[3])
     assert single.shape == (2,)
@@ -61,7 +80,7 @@ def test_shapes_and_action_bounds(cls):
 @pytest.mark.parametrize("cls", ALL)
 def test_bad_state_shape_is_rejected(cls):
     with pytest.raises(ValueError, match="shape"):
-        cls(PARAMS).act(np.zeros(5))
+        _make(cls).act(np.zeros(5))
 
 
 def test_heuristics_point_along_the_line_of_sight():
@@ -131,7 +150,7 @@ def test_open_loop_mask_replans_only_selected_rows():
     ],
 )
 def test_opponent_names_resolve_to_baselines(name, pursuer_cls, evader_cls):
-    assert type(make_policy(name, "pursuer", PARAMS)) is pursuer_cls
+    assert type(make_policy(name, "pursuer", PARAMS, dt=0.01)) is pursuer_cls
     assert type(make_policy(name, "evader", PARAMS)) is evader_cls
     assert isinstance(make_policy("pure_pursuit", "pursuer", PARAMS), PurePursuit)
     assert isinstance(make_policy("pure_evasion", "evader", PARAMS), PureEvasion)
@@ -160,8 +179,7 @@ def test_nash_pursuer_plans_with_nash_then_intercepts_the_observed_course():
     first = pursuer.act(states)
     np.testing.assert_allclose(first, PaperNashPursuer(PARAMS, dt=dt).act(states), atol=1e-12)
     velocity = PARAMS.evader_max_speed * np.array([0.6, -0.8])
-    moved = states.copy()
-    moved[:, 4:6] += velocity * dt
+    moved = _advance(states, first, velocity, dt)
     thrust = pursuer.act(moved)
     time, heading = first_reach(moved, np.tile(velocity, (8, 1)), PARAMS)
     np.testing.assert_allclose(
@@ -221,9 +239,8 @@ def test_nash_pursuer_mask_forgets_only_selected_rows():
     states = _random_states(3, seed=5)
     pursuer = NashPursuer(PARAMS, dt=dt)
     pursuer.reset(states)
-    pursuer.act(states)
-    moved = states.copy()
-    moved[:, 4] += 0.004
+    first = pursuer.act(states)
+    moved = _advance(states, first, [0.4, 0.0], dt)
     pursuer.reset(moved, mask=np.array([False, True, False]))
     thrust = pursuer.act(moved)
     # Row 1 starts over (the Nash heading), rows 0 and 2 intercept their evader's course.
@@ -276,26 +293,25 @@ def _moving_evader_states(n: int, seed: int) -> np.ndarray:
 def test_nash_pursuer_governs_only_after_the_evader_turns():
     """A straight-line evader never meets the governor; after a turn the closing speed is cut."""
     dt = 0.01
-    states = _moving_evader_states(6, seed=6)
+    # The pursuer rushes at the evader (speed v̄P along the line of sight, 1 m away) while the
+    # evader runs across it; then the evader turns by 90 degrees, away along the line of sight.
+    los = np.array([1.0, 0.0])
+    x = _moving_evader_states(6, seed=6)
+    x[:, 0:2] = x[:, 4:6] - los
+    x[:, 2:4] = PARAMS.pursuer_max_speed * los
     w = PARAMS.evader_max_speed * np.array([0.0, 1.0])
     governed = NashPursuer(PARAMS, dt=dt, governor_gain=2.0)
     free = NashPursuer(PARAMS, dt=dt)  # the default: no governor
     for pursuer in (governed, free):
-        pursuer.reset(states)
-    x = states.copy()
-    for _ in range(5):  # straight: the same thrust, governor or not
-        np.testing.assert_array_equal(governed.act(x), free.act(x))
-        x[:, 4:6] += w * dt
-    # The pursuer now rushes at the evader (speed v̄P along the line of sight, 1 m away) and the
-    # evader turns by 90 degrees.
-    los = np.array([1.0, 0.0])
-    x[:, 0:2] = x[:, 4:6] - los
-    x[:, 2:4] = PARAMS.pursuer_max_speed * los
+        pursuer.reset(x)
     turned = np.array([PARAMS.evader_max_speed, 0.0])
-    x[:, 4:6] += (turned - w) * dt  # this step's displacement is `turned * dt`
+    for velocity in (w, w, w, turned):  # straight: the same thrust, governor or not
+        thrust = governed.act(x)
+        np.testing.assert_array_equal(thrust, free.act(x))
+        x = _advance(x, thrust, velocity, dt)
     thrust = governed.act(x)
     assert not np.allclose(thrust, free.act(x))
-    # Closing at v̄P - v̄E = 1.5 m/s > the cap at 1 m: full braking along the line of sight.
+    # Closing at about v̄P - v̄E = 1.5 m/s > the cap at 1 m: full braking along the line of sight.
     np.testing.assert_allclose(np.linalg.norm(thrust, axis=1), 1.0, rtol=1e-12)
     assert np.all(thrust @ los < -0.9)
 

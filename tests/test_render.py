@@ -74,3 +74,52 @@ def test_render_without_a_mode_warns_and_returns_none():
     penv.reset(seed=0)
     with pytest.warns(UserWarning, match="render_mode"):
         assert penv.render() is None
+
+
+def _nash_episode_frames(render_mode="rgb_array"):
+    """Scenario II's bounds at the default radius, Nash pursuer vs fleeing evader, every frame."""
+    from pe_env import SCENARIOS
+    from pe_env.policy import make_policy
+
+    params = GameParams()
+    penv = parallel_env(params=params, dt=0.05, render_mode=render_mode)
+    penv.reset(options={"state": SCENARIOS["II"].initial_state})
+    pursuer = make_policy("nash", "pursuer", params, dt=0.05)
+    evader = make_policy("pure_evasion", "evader", params)
+    frames, views = [penv.render()], [penv._renderer.view]
+    while penv.agents:
+        s = penv.state()
+        penv.step({"pursuer": pursuer.act(s), "evader": evader.act(s)})
+        frames.append(penv.render())
+        views.append(penv._renderer.view)
+    return penv, frames, views
+
+
+def test_the_view_is_fixed_for_the_episode_and_the_capture_circle_is_visible():
+    _, frames, views = _nash_episode_frames()
+    origin, span = views[0]
+    for o, s in views[1:]:  # the same view from the first frame to the capture: no zoom
+        np.testing.assert_array_equal(o, origin)
+        assert s == span
+    last = frames[-1].astype(int)
+    dark_red = np.abs(last - np.array([110, 0, 0])).sum(axis=-1) < 40
+    assert dark_red.sum() >= 20  # the capture circle is drawn over the pursuer's dot
+
+
+def test_a_video_of_an_episode_is_recorded(tmp_path):
+    import gymnasium as gym
+
+    pytest.importorskip("moviepy")
+    env = gym.wrappers.RecordVideo(
+        gym.make("pe_env/Pursuer-v1", opponent="pure_evasion", render_mode="rgb_array",
+                 max_time=2.0, dt=0.05),
+        str(tmp_path), episode_trigger=lambda episode: True, disable_logger=True,
+    )  # fmt: skip
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        done = terminated or truncated
+    env.close()
+    videos = list(tmp_path.glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000

@@ -507,7 +507,7 @@ def test_resume_survives_a_torn_last_row_of_the_curve(tiny_run: Path, tmp_path: 
     assert train.main([*args, "--set", "n_timesteps=4096"]) == 0
     rows = list(csv.DictReader(open(curve)))
     assert [int(r["timesteps"]) for r in rows] == [1024, 2048, 3072, 4096]
-    # the clocks go on from the earlier session's
+    # the clocks go on from the earlier run's
     walls = [float(r["wall_s"]) for r in rows]
     assert walls == sorted(walls) and walls[-1] > walls[1]
     # resuming the finished run trains nothing and adds no row

@@ -128,7 +128,7 @@ def test_sb3_vec_env_equals_dummy_vec_env_of_role_envs():
 
     kwargs = {**GAME, "capture_bonus": 1.0}
     reference = DummyVecEnv([lambda: RoleEnv("evader", "straight", **kwargs) for _ in range(N)])
-    batched = make_sb3_vec_env(N, "evader", "straight", **kwargs)
+    batched = make_sb3_vec_env(N, "evader", "straight", monitor=False, **kwargs)
     for env in (reference, batched):
         env.seed(3)
         env.set_options([{"state": [0.0, 0.0, 0.0, 0.0, 1.0, 0.5]}] + [{}] * (N - 1))
@@ -158,11 +158,22 @@ def test_sb3_vec_env_equals_dummy_vec_env_of_role_envs():
     assert batched.env_is_wrapped(gym.Wrapper) == [False] * N
 
 
-def test_sb3_ppo_learns_on_the_vec_env():
-    from stable_baselines3 import PPO
+def test_sb3_vec_env_takes_a_seed_and_is_monitored():
     from stable_baselines3.common.vec_env import VecMonitor
 
-    vec_env = VecMonitor(make_sb3_vec_env(32, "pursuer", "straight", **GAME))
+    a = make_sb3_vec_env(16, "pursuer", "pure_evasion", seed=0)
+    b = make_sb3_vec_env(16, "pursuer", "pure_evasion", seed=0)
+    assert isinstance(a, VecMonitor)
+    np.testing.assert_array_equal(a.reset(), b.reset())
+    assert not np.array_equal(a.reset(), make_sb3_vec_env(16, "pursuer", seed=1).reset())
+    with pytest.raises(TypeError, match="seed"):
+        make_sb3_vec_env(2, seed=0.5)
+
+
+def test_sb3_ppo_learns_on_the_vec_env():
+    from stable_baselines3 import PPO
+
+    vec_env = make_sb3_vec_env(32, "pursuer", "straight", **GAME)
     with warnings.catch_warnings():
         warnings.simplefilter("error", DeprecationWarning)
         model = PPO("MlpPolicy", vec_env, n_steps=8, batch_size=64, n_epochs=1, seed=0)
@@ -265,9 +276,8 @@ def test_disabled_autoreset_needs_masked_resets():
 
 
 def test_shaping_potential_must_be_batched():
-    env = PursuitEvasionVectorEnv(3, reward_shaping=lambda s: float(s[0, 4]), **GAME)
-    with pytest.raises(ValueError, match="last axis"):
-        env.reset(seed=0)
+    with pytest.raises(ValueError, match="last axis"):  # refused when the env is built
+        PursuitEvasionVectorEnv(3, reward_shaping=lambda s: float(s[0, 4]), **GAME)
 
 
 def test_seeds_give_per_env_streams_and_reproducible_batches():
@@ -280,3 +290,22 @@ def test_seeds_give_per_env_streams_and_reproducible_batches():
     assert len(env.np_random) == 4
     unseeded, _ = env.reset()
     assert not np.array_equal(unseeded, first)
+
+
+def test_a_potential_written_for_one_state_is_refused_even_where_the_shape_fits():
+    """``s[4]`` of a batch is its fifth state: at 6 envs the result has the right shape and the
+    wrong numbers; the probe batch (7 states, whole and row by row) catches it at any size."""
+
+    def one_state(s):
+        return -np.hypot(s[4] - s[0], s[5] - s[1])
+
+    def batched(s):
+        return -np.hypot(s[..., 4] - s[..., 0], s[..., 5] - s[..., 1])
+
+    for n in (6, 8):
+        with pytest.raises(ValueError, match="reward_shaping"):
+            PursuitEvasionVectorEnv(n, "pursuer", reward_shaping=one_state)
+    shaped = PursuitEvasionVectorEnv(6, "pursuer", reward_shaping=batched)
+    plain = PursuitEvasionVectorEnv(6, "pursuer")
+    # the probe draws from its own generator: the envs' starts are kept
+    np.testing.assert_array_equal(shaped.reset(seed=0)[0], plain.reset(seed=0)[0])

@@ -1,7 +1,7 @@
 """Score pursuer/evader pairs against the game's two values: ``T / V_r`` and ``T / W``.
 
 ```bash
-python -m training.evaluate                       # the shipped PPO agents vs Nash (31-50 s here)
+python -m training.evaluate                       # the shipped PPO agents vs Nash (~1 min, 2 CPUs)
 python -m training.evaluate --pursuers runs/pursuer_s0/best.zip guidance --evaders nash_open_loop
 python -m training.evaluate --cross-play --out docs/eval_crossplay
 ```
@@ -60,6 +60,10 @@ DEFAULT_PAIRS = (
     f"nash:{PRETRAINED / 'evader_ppo.zip'}",
     "nash:nash_open_loop",
 )
+# The opponents a policy given alone (``--pursuers X`` without ``--evaders``, or the converse)
+# is scored against: the expert, the Nash strategies closed and open loop, one heuristic.
+DEFAULT_EVADERS = ("expert", "nash", "nash_open_loop", "pure_evasion")
+DEFAULT_PURSUERS = ("expert", "nash", "nash_open_loop", "guidance")
 CROSS_PURSUERS = (
     str(PRETRAINED / "pursuer_ppo.zip"),
     "nash",
@@ -393,9 +397,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--pairs", nargs="*", help="PURSUER:EVADER pairs (default: shipped agents vs Nash)"
     )
     parser.add_argument(
-        "--pursuers", nargs="*", help="with --evaders: every pursuer vs every evader"
+        "--pursuers",
+        nargs="*",
+        help="every pursuer vs every evader of --evaders (alone: vs "
+        + ", ".join(DEFAULT_EVADERS)
+        + ")",
     )
-    parser.add_argument("--evaders", nargs="*")
+    parser.add_argument(
+        "--evaders",
+        nargs="*",
+        help="alone: vs the pursuers " + ", ".join(DEFAULT_PURSUERS),
+    )
     parser.add_argument("--cross-play", action="store_true", help="all available policies")
     parser.add_argument("--n-states", type=int, default=200)
     parser.add_argument("--seed", type=int, default=EVAL_SEED)
@@ -432,9 +444,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         evaders = [e for e in CROSS_EVADERS if not e.endswith(".zip") or Path(e).exists()]
         pairs = [(p, e) for p in pursuers for e in evaders]
     elif args.pursuers or args.evaders:
-        if not (args.pursuers and args.evaders):
-            raise SystemExit("--pursuers and --evaders go together")
-        pairs = [(p, e) for p in args.pursuers for e in args.evaders]
+        pursuers = args.pursuers or list(DEFAULT_PURSUERS)
+        evaders = args.evaders or list(DEFAULT_EVADERS)
+        pairs = [(p, e) for p in pursuers for e in evaders]
     else:
         pairs = parse_pairs(args.pairs or DEFAULT_PAIRS)
     for pursuer, evader in pairs:  # fail early on a bad name or checkpoint

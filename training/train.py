@@ -307,8 +307,8 @@ def score_games(
 
 
 CAPTURE_TARGET = 0.99
-"""The validation capture rate at which a pursuer checkpoint counts as capturing (issue 6's >= 99%
-on the evaluation set); override with ``eval.capture_target``."""
+"""The validation capture rate at which a pursuer checkpoint counts as capturing (>= 99% on the
+evaluation set is the goal); override with ``eval.capture_target``."""
 
 
 def is_better(
@@ -404,7 +404,7 @@ class Run:
         self.val_opponent: Any = None
         self.t0 = time.perf_counter()
         self.cpu0 = time.process_time()
-        # The clocks of earlier sessions of a resumed run, added to this one's.
+        # The clocks of the earlier runs of a resumed run, added to this one's.
         self.wall0 = 0.0
         self.cpu_prev = 0.0
         self.last_validated = -1

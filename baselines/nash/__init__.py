@@ -4,7 +4,7 @@ State ``x = (xP, yP, vPx, vPy, xE, yE)``: the pursuer P is a double integrator w
 ``|u| <= ā_P`` and a hard speed cap ``|v_P| <= v̄_P``, the evader E a single integrator with speed
 ``<= v̄_E < v̄_P``. P minimises the capture time, E maximises it.
 
-The quantity computed (``PAPER_NOTES.md``, item 3) is
+The quantity computed (``docs/paper.md``, "What the value is") is
 
     V(x) = sup over evader headings θE of T(θE),
     T(θE) = the first time t at which the straight-line evader xE + v̄E t (cos θE, sin θE) lies in

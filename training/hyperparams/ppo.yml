@@ -26,7 +26,7 @@
 #                 latest policy; the rest play `opponent` (1.0: the frozen policy only)
 
 pe_env/Pursuer-v1:
-  # session 5: no "straight" (a memoryless pursuer cannot tell a random line's heading from the
+  # no "straight" (a memoryless pursuer cannot tell a random line's heading from the
   # state) and starts at 1-5 m (the close-range states carry the mean T/V; validation still draws
   # from the evaluation's 1-10 m): mean T/V 1.064-1.073 on four seeds (1.074-1.133 before)
   opponent: [nash_open_loop, pure_evasion, nash_open_loop]
@@ -58,7 +58,7 @@ pe_env/Pursuer-v1:
     use_sde: true
     sde_sample_freq: 8
   # 256 validation states: the mean T/V is carried by the ~5% of close-range states where the
-  # pursuer passes the evader and comes back; 64 states hold about 3 of them (session 4)
+  # pursuer passes the evader and comes back; 64 states hold about 3 of them
   eval: {freq: 100000, n_states: 256, seed: 20261, max_time: 20.0, dt: 0.01}
   checkpoint: {freq: 100000, keep: 3}
   self_play: {mix: 0.5}
