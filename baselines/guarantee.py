@@ -28,12 +28,13 @@ every ``T`` iff ``r >=`` :func:`side_step_radius` ``= v̄E²/(2 āP)``. That is 
 side-step: an evader that steps aside at time-to-go ``τ`` opens a miss ``v̄E τ`` that full thrust
 closes by ``āP τ²/2``; the largest uncorrectable part is ``v̄E²/(2 āP)``, at ``τ = v̄E/āP``. Below
 that radius condition 2 limits ``T`` to the first zero of ``R``, ``(v̄E - sqrt(v̄E² - 2 āP r))/āP``
-(0.28 s for the default game), so the guarantee only covers the last moments of an approach; with
-point capture (``r = 0``, the paper's game) it covers nothing. The default ``GameParams()``
-(``āP = 1``, ``v̄E = 0.5``, ``r = 0.1``) lies below its side-step radius ``0.125``. Below it the
-evader has a reply: :func:`evasion_margin` and :func:`side_step_direction` (the side-step evader)
-keep a positive margin against every pursuer, by an argument with one gap (ties), so that the
-guarantee's set is then, as far as measured, the whole capture set.
+(0.28 s at the default bounds and radius 0.1), so the guarantee only covers the last moments of
+an approach; with point capture (``r = 0``, the paper's game) it covers nothing. The default
+``GameParams()`` (``āP = 1``, ``v̄E = 0.5``, ``r = 0.2``) lies above its side-step radius ``0.125``,
+where that limit does not apply. Below it the evader has a reply: :func:`evasion_margin` and
+:func:`side_step_direction` (the side-step evader) keep a positive margin against every pursuer, by
+an argument with one gap (ties), so that the guarantee's set is then, as far as measured, the whole
+capture set.
 
 **How it relates to V.** Conditions 1-3 are the case-1 equation of the paper with the radius,
 ``|xE - xP - vP t| + v̄E t = āP t²/2 + r``, plus condition 2, so ``guaranteed_capture_time >=``

@@ -272,10 +272,10 @@ class SideStepEvader(_Stateless):
     threatens most ("side_step"; :func:`baselines.guarantee.side_step_direction`).
 
     It holds the margin :func:`baselines.guarantee.evasion_margin`: below the side-step radius
-    ``v̄E²/(2 āP)`` (0.125 in the default game, whose radius is 0.1) no pursuer of this project
-    captured it from any state measured, and the margin never fell below ``v̄E²/(2 āP) - r``
-    (``docs/closed_loop.md``, "Below the side-step radius"); at or above that radius it gives
-    no protection and the guarantee of :mod:`baselines.guarantee` captures it. Far from the
+    ``v̄E²/(2 āP)`` (0.125 at the default bounds; the default radius, 0.2, is above it) no pursuer
+    of this project captured it from any state measured, and the margin never fell below ``v̄E²/(2
+    āP) - r`` (``docs/closed_loop.md``, "Below the side-step radius"); at or above that radius it
+    gives no protection and the guarantee of :mod:`baselines.guarantee` captures it. Far from the
     pursuer it flees the pursuer's coasting position, much like pure evasion.
     """
 
@@ -526,7 +526,7 @@ class GovernedNashPursuer(NashPursuer):
 
     The intercept of the observed course is what learned evaders exploit: a PPO evader trained
     against "nash" draws it into passes about 0.2 m wide at about 1 m/s, turns it round and
-    repeats (at the default radius 0.1 it is not captured within 60 s from 63% of the
+    repeats (at radius 0.1 it is not captured within 60 s from 63% of the
     evaluation states). With the closing speed capped once the evader has turned, the same
     evaders are captured from every state measured (PPO evaders trained against this pursuer
     reached 1.30-1.47 V, three seeds). It is the alternative, not the default: it is slower

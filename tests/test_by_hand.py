@@ -107,3 +107,30 @@ def test_the_opponent_tables_list_every_registered_name():
     for name in pe_env.registered_opponents():
         assert f'``"{name}"``' in pe_env.policy.__doc__, name
         assert f'`"{name}"`' in readme, name
+
+
+def test_point_capture_is_refused_by_envs_and_rollouts_and_taken_by_the_solver():
+    import gymnasium as gym
+
+    import pe_env
+    from baselines.nash import solve
+
+    paper = SCENARIOS["II"].params  # capture_radius 0: the paper's point capture
+    with pytest.raises(ValueError, match="point capture"):
+        pe_env.parallel_env(params=paper)
+    with pytest.raises(ValueError, match="point capture"):
+        gym.make("pe_env/Evader-v1", opponent="nash", params=paper)
+    with pytest.raises(ValueError, match="point capture"):
+        batch_rollout(paper, "nash", "pure_evasion", X0[None], dt=DT)
+    assert float(solve(X0, paper).capture_time) == pytest.approx(5.4073, abs=1e-4)
+
+
+def test_a_policy_object_of_the_wrong_role_is_refused():
+    import gymnasium as gym
+
+    from baselines.policies import PurePursuit
+
+    with pytest.raises(ValueError, match="pursuer"):
+        gym.make("pe_env/Pursuer-v1", opponent=PurePursuit(PARAMS))  # a pursuer as the evader
+    with pytest.raises(ValueError, match="pursuer"):
+        batch_rollout(PARAMS, PureEvasion(PARAMS), PurePursuit(PARAMS), X0[None], dt=DT)

@@ -123,10 +123,10 @@ def test_nash_pursuer_captures_every_evader_of_the_suite(label, params, states):
 
 @pytest.mark.skipif(not LEARNED_EVADER.is_file(), reason="no shipped PPO evader")
 @pytest.mark.parametrize("pursuer", ["nash", "nash_governed"])
-def test_nash_pursuers_capture_the_shipped_ppo_evader_at_the_default_radius(pursuer):
-    """From both scenarios' x0 at the env's default radius 0.1. (Not everywhere: from random
-    states the PPO evader escapes "nash" by repeated near passes; "nash_governed" captured it
-    from all 200 evaluation states measured; docs/closed_loop.md.)"""
+def test_nash_pursuers_capture_the_shipped_ppo_evader_at_radius_0_1(pursuer):
+    """From both scenarios' x0 at radius 0.1, the game the shipped evader was trained in. (Not
+    everywhere: from random states the PPO evader escapes "nash" by repeated near passes;
+    "nash_governed" captured it from all 200 evaluation states measured; docs/closed_loop.md.)"""
     for name in ("I", "II"):
         sc = SCENARIOS[name]
         params = sc.params.replace(capture_radius=0.1)
