@@ -1,6 +1,6 @@
 """Bad input gets a clear error and changes nothing; extreme but valid input gets right answers.
 
-Each test here checks one way a user's mistake or an extreme setting used to go wrong silently
+Each test here checks one way a user's mistake or an extreme setting could go wrong silently
 (an AEC turn wedged by a NaN, numbers returned outside the solver's domain, physics lost at
 extreme magnitudes, a misspelt reset option, a masked reset re-seeding other envs), and a
 property-based test drives the envs and the solver with random, extreme and malformed inputs.
