@@ -122,23 +122,14 @@ point-capture states), so ``solve`` with ``r > 0`` is ~35 times slower than with
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from baselines.nash import NashSolution  # the result container only: no maths shared
 from pe_env.params import GameParams
 
-__all__ = [
-    "NashSolution",
-    "hamiltonian_gap",
-    "hji_residual",
-    "intercept_time",
-    "pursuer_reachable_boundary",
-    "solve",
-    "time_to_max_speed",
-    "value",
-]
+__all__ = ["NashSolution", "solve"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -194,34 +185,6 @@ _MIN_RADIUS = 1e-12
 # the squared distances the tiers use would underflow, and V is continuous in the distance for
 # d > 0 (V(d) - V(0+) = O(sqrt(d)), ~1e-75 here; V(0+) need not be 0: a fleeing evader).
 _COINCIDENT = 1e-150
-
-
-@dataclass(frozen=True)
-class NashSolution:
-    """Value and equilibrium headings at one state, or at each of a batch of states.
-
-    Where the supremum over evader headings is a one-sided limit (a fold of the contact curve),
-    ``evader_heading`` is 1e-9 rad to the good side of it and ``capture_time`` its exact
-    intercept time (within ~1e-9 relative of the supremum).
-
-    Attributes:
-        capture_time: the game value V(x), seconds; ``()`` or ``(N,)`` (with the capture
-            radius: the pursuer's region dilated by it; zero where the agents are within
-            ``capture_radius`` already).
-        pursuer_heading: thrust direction θP* (rad, in (-π, π]) of the bang-coast trajectory that
-            meets the evader at V (with a capture radius r: whose position at V is the nearest
-            point of the region to ``capture_point``, r from it).
-        evader_heading: the maximising evader heading θE* (rad).
-        case: 1 if the capture comes before the pursuer reaches its top speed along θP*
-            (``V <= t_θ(θP*)``), else 2. ``int`` or ``(N,)`` int array.
-        capture_point: ``(2,)`` or ``(N, 2)``: where the two meet, ``xE + v̄E V (cos θE*, sin θE*)``.
-    """
-
-    capture_time: float | FloatArray
-    pursuer_heading: float | FloatArray
-    evader_heading: float | FloatArray
-    case: int | npt.NDArray[np.int64]
-    capture_point: FloatArray
 
 
 # --------------------------------------------------------------------------------------------
@@ -2199,169 +2162,3 @@ def solve(states: npt.ArrayLike, params: GameParams) -> NashSolution:
     if single:
         return NashSolution(float(t_out[0]), float(thp[0]), float(the[0]), int(case[0]), point[0])
     return NashSolution(t_out, thp, the, case, point)
-
-
-def value(states: npt.ArrayLike, params: GameParams) -> float | FloatArray:
-    """The game value V(x) (= ``solve(states, params).capture_time``)."""
-    return solve(states, params).capture_time
-
-
-def intercept_time(
-    states: npt.ArrayLike, headings: npt.ArrayLike, params: GameParams
-) -> float | FloatArray:
-    """``T(θE)``: the pursuer's minimum intercept time against a straight-line evader.
-
-    The first time the evader running at full speed along ``headings`` is within
-    ``params.capture_radius`` of the pursuer's bang-coast region (the quantity whose supremum over
-    headings is V; in the region itself for point capture); zero where the agents are within the
-    capture radius already.
-
-    Args:
-        states: ``(6,)`` or ``(N, 6)`` states.
-        headings: evader headings (rad), broadcastable with the batch.
-        params: the game's bounds.
-
-    Returns:
-        Seconds, float for a single state and heading, else ``(N,)``.
-    """
-    batch, single = _as_states(states)
-    th = np.broadcast_to(np.asarray(headings, dtype=np.float64), (len(batch),)).copy()
-    a = params.pursuer_max_accel
-    vm = params.pursuer_max_speed
-    length = vm * vm / a
-    d = (batch[:, 0:2] - batch[:, 4:6]) / length
-    v = batch[:, 2:4] / vm
-    e = params.evader_max_speed / vm
-    r = params.capture_radius / length
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        if r > _MIN_RADIUS:
-            t, _, _ = _dilated_first_contact(d, v, e, r, np.arange(len(batch)), th)
-        else:
-            blk = _Block(d, v, e, 0.0, tangency=False)
-            t, _, _ = blk.first_contact(np.arange(len(batch)), th)
-    t = t * (vm / a)
-    t[np.hypot(*(batch[:, 0:2] - batch[:, 4:6]).T) <= params.capture_radius] = 0.0
-    return float(t[0]) if single and np.ndim(headings) == 0 else t
-
-
-def time_to_max_speed(
-    velocity: npt.ArrayLike, heading: npt.ArrayLike, params: GameParams
-) -> float | FloatArray:
-    """Eq. (tptp): time for the pursuer to reach ``v̄_P`` under full thrust along ``heading``.
-
-    Args:
-        velocity: ``(2,)`` or ``(..., 2)`` pursuer velocity.
-        heading: thrust heading(s), radians, broadcastable with ``velocity[..., 0]``.
-        params: the game's bounds.
-
-    Returns:
-        Seconds, ``>= 0`` (0 on the cap when thrusting outward); float for scalar inputs.
-    """
-    vel = np.asarray(velocity, dtype=np.float64) / params.pursuer_max_speed
-    th = np.asarray(heading, dtype=np.float64)
-    _, _, tcap = _cap_terms(vel[..., 0], vel[..., 1], np.cos(th), np.sin(th))
-    out = tcap * (params.pursuer_max_speed / params.pursuer_max_accel)
-    return float(out) if np.ndim(out) == 0 else out
-
-
-def pursuer_reachable_boundary(
-    state: npt.ArrayLike, params: GameParams, t: float, headings: npt.ArrayLike
-) -> FloatArray:
-    """Positions of "full thrust along each heading until the cap, then coast" at time ``t``.
-
-    Eqs. (pt) before the cap time and (op') after it; the closed curve they trace over all headings
-    bounds the pursuer's reachable region at time ``t``.
-
-    Args:
-        state: ``(6,)`` state (only the pursuer's part is used).
-        params: the game's bounds.
-        t: time, seconds, ``>= 0``.
-        headings: ``(K,)`` thrust headings, radians.
-
-    Returns:
-        ``(K, 2)`` positions.
-    """
-    x = np.asarray(state, dtype=np.float64).reshape(6)
-    th = np.asarray(headings, dtype=np.float64)
-    a = params.pursuer_max_accel
-    tcap = np.asarray(time_to_max_speed(x[2:4], th, params))
-    m = np.minimum(t, tcap)
-    gain = a * m * (t - 0.5 * m)
-    return np.stack(
-        [x[0] + x[2] * t + gain * np.cos(th), x[1] + x[3] * t + gain * np.sin(th)], axis=-1
-    )
-
-
-def _nash_dynamics(states, params, sol):
-    """``f(x, u*, w*)`` under the Nash headings: thrust along θP* while the cap is ahead."""
-    x = np.asarray(states, dtype=np.float64).reshape(-1, 6)
-    thp = np.atleast_1d(sol.pursuer_heading)
-    the = np.atleast_1d(sol.evader_heading)
-    tcap = np.atleast_1d(time_to_max_speed(x[:, 2:4], thp, params))
-    # Full thrust until the cap (eq. (opst2): a* = ā while |v| < v̄), none on it.
-    thrust = np.where(tcap > 1e-12 * params.pursuer_max_speed / params.pursuer_max_accel, 1.0, 0.0)
-    f = np.empty_like(x)
-    f[:, 0:2] = x[:, 2:4]
-    f[:, 2] = params.pursuer_max_accel * thrust * np.cos(thp)
-    f[:, 3] = params.pursuer_max_accel * thrust * np.sin(thp)
-    f[:, 4] = params.evader_max_speed * np.cos(the)
-    f[:, 5] = params.evader_max_speed * np.sin(the)
-    return f
-
-
-def hji_residual(states: npt.ArrayLike, params: GameParams, h: float = 1e-5) -> FloatArray:
-    """Numerical HJI check along the Nash controls, eq. (hji): ``dV/dt + 1`` by central differences.
-
-    Args:
-        states: ``(6,)`` or ``(N, 6)`` states (keep the pursuer below its cap, so that the
-            backward step stays admissible).
-        params: the game's bounds.
-        h: time step of the central difference, seconds.
-
-    Returns:
-        ``(N,)``: ``(V(x + f h) - V(x - f h)) / (2 h) + 1`` with ``f = f(x, u*, w*)``; zero where
-        V decreases at unit rate along the equilibrium motion.
-    """
-    x = np.asarray(states, dtype=np.float64).reshape(-1, 6)
-    f = _nash_dynamics(x, params, solve(x, params))
-    both = solve(np.concatenate([x + h * f, x - h * f]), params).capture_time
-    n = len(x)
-    return (both[:n] - both[n:]) / (2.0 * h) + 1.0
-
-
-def hamiltonian_gap(
-    states: npt.ArrayLike, params: GameParams, h: float = 1e-6
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Min-max check of the Hamiltonian ``H(u, w) = ∇V·f(x, u, w) + 1`` at the Nash controls.
-
-    ``∇V`` is taken by central differences (step ``h`` in every state coordinate). With
-    ``H = V_xP·v_P + V_vP·u + V_xE·w + 1``, the pursuer's best thrust is ``-ā V_vP/|V_vP|`` and
-    the evader's best velocity ``v̄E V_xE/|V_xE|``.
-
-    Returns:
-        ``(hji, gap_pursuer, gap_evader)``, each ``(N,)``: ``H(u*, w*)`` (the HJI residual from
-        the gradient), ``H(u*, w*) - min_u H(u, w*)`` and ``max_w H(u*, w) - H(u*, w*)``; both
-        gaps are ``>= 0`` and vanish where u* minimises and w* maximises the Hamiltonian.
-        Where the pursuer coasts on its cap (``u* = 0``) the thrust gap is NaN (thrust there
-        only turns the velocity; the unconstrained minimum is not admissible).
-    """
-    x = np.asarray(states, dtype=np.float64).reshape(-1, 6)
-    n = len(x)
-    sol = solve(x, params)
-    f = _nash_dynamics(x, params, sol)
-    probes = [x]
-    for k in range(6):
-        dx = np.zeros(6)
-        dx[k] = h
-        probes += [x + dx, x - dx]
-    vals = solve(np.concatenate(probes[1:]), params).capture_time.reshape(12, n)
-    grad = np.stack([(vals[2 * k] - vals[2 * k + 1]) / (2.0 * h) for k in range(6)], axis=1)
-    hji = np.einsum("ij,ij->i", grad, f) + 1.0
-    g_vp = grad[:, 2:4]
-    g_xe = grad[:, 4:6]
-    a, ve = params.pursuer_max_accel, params.evader_max_speed
-    u_term = np.einsum("ij,ij->i", g_vp, f[:, 2:4])
-    coasting = np.hypot(f[:, 2], f[:, 3]) == 0.0
-    gap_p = np.where(coasting, np.nan, u_term + a * np.hypot(g_vp[:, 0], g_vp[:, 1]))
-    gap_e = ve * np.hypot(g_xe[:, 0], g_xe[:, 1]) - np.einsum("ij,ij->i", g_xe, f[:, 4:6])
-    return hji, gap_p, gap_e
