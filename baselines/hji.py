@@ -47,11 +47,12 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from baselines.intercept import first_reach
 from baselines.numerics import golden_min
-from baselines.policies import first_reach, limit_norm
+from baselines.policies import limit_norm
 from pe_env.dynamics import pursuer_motion
 from pe_env.params import SCENARIOS, GameParams, quiet_construction
-from pe_env.policy import as_state_batch
+from pe_env.policy import as_state_batch, check_game_states
 
 __all__ = [
     "FeedbackValue",
@@ -341,15 +342,7 @@ class FeedbackValue:
 
 def _checked(states: npt.ArrayLike, params: GameParams) -> tuple[FloatArray, bool]:
     batch, single = as_state_batch(states)
-    if not np.all(np.isfinite(batch)):
-        raise ValueError("states must be finite")
-    speed = np.hypot(batch[:, 2], batch[:, 3])
-    bad = speed > params.pursuer_max_speed * (1.0 + 1e-9)
-    if np.any(bad):
-        raise ValueError(
-            f"pursuer speed {speed[bad].max():g} exceeds pursuer_max_speed "
-            f"{params.pursuer_max_speed:g} in {int(bad.sum())} state(s)"
-        )
+    check_game_states(batch, params)
     return batch, single
 
 

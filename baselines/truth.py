@@ -36,7 +36,7 @@ import numpy.typing as npt
 from baselines import guarantee, hji
 from baselines.nash import solve
 from pe_env.params import GameParams
-from pe_env.policy import as_state_batch
+from pe_env.policy import as_state_batch, check_game_states
 
 __all__ = ["GameValue", "game_value", "serving_grid"]
 
@@ -91,15 +91,7 @@ def game_value(states: npt.ArrayLike, params: GameParams) -> GameValue:
         ValueError: non-finite states or a pursuer above its speed cap.
     """
     x, single = as_state_batch(states)
-    if not np.all(np.isfinite(x)):
-        raise ValueError("states must be finite")
-    speed = np.hypot(x[:, 2], x[:, 3])
-    over = speed > params.pursuer_max_speed * (1.0 + 1e-9)
-    if np.any(over):
-        raise ValueError(
-            f"pursuer speed {speed[over].max():g} exceeds pursuer_max_speed "
-            f"{params.pursuer_max_speed:g} in {int(over.sum())} state(s)"
-        )
+    speed = check_game_states(x, params)
     v_r = np.atleast_1d(np.asarray(solve(x, params).capture_time, dtype=np.float64))
     capped = speed + params.pursuer_max_accel * v_r > params.pursuer_max_speed
     lo, up = guarantee.feedback_value_bounds(x, params, v_r)

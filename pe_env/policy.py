@@ -45,6 +45,7 @@ __all__ = [
     "RandomPolicy",
     "StraightPolicy",
     "as_state_batch",
+    "check_game_states",
     "make_policy",
     "register_opponent",
     "registered_opponents",
@@ -81,6 +82,23 @@ def as_state_batch(states: npt.ArrayLike) -> tuple[FloatArray, bool]:
     if array.ndim not in (1, 2) or array.shape[-1] != 6:
         raise ValueError(f"states must have shape (6,) or (N, 6), got {array.shape}")
     return array.reshape(-1, 6), array.ndim == 1
+
+
+def check_game_states(batch: FloatArray, params: GameParams) -> FloatArray:
+    """``ValueError`` unless the ``(N, 6)`` states are finite with the pursuer at most at its top
+    speed (1e-9 relative); the pursuer speeds ``(N,)`` otherwise. The check every value function
+    (the solver, the HJI grids, :func:`baselines.truth.game_value`) makes of its states."""
+    if not np.all(np.isfinite(batch)):
+        raise ValueError("states must be finite")
+    speed = np.hypot(batch[:, 2], batch[:, 3])
+    over = speed > params.pursuer_max_speed * (1.0 + 1e-9)
+    if np.any(over):
+        raise ValueError(
+            f"pursuer speed {speed[over].max():g} exceeds pursuer_max_speed "
+            f"{params.pursuer_max_speed:g} in {int(over.sum())} state(s): the pursuer's speed "
+            f"never exceeds its cap"
+        )
+    return speed
 
 
 class RandomPolicy:

@@ -139,6 +139,7 @@ import numpy.typing as npt
 
 from baselines.numerics import run_rows
 from pe_env.params import GameParams
+from pe_env.policy import check_game_states
 
 __all__ = [
     "NashSolution",
@@ -220,21 +221,12 @@ def _check(batch: FloatArray, params: GameParams) -> None:
     """``TypeError``/``ValueError`` for inputs outside the solver's domain (the messages say it)."""
     if not isinstance(params, GameParams):
         raise TypeError(f"params must be a pe_env.GameParams, got {params!r}")
-    if not np.all(np.isfinite(batch)):
-        raise ValueError("states must be finite")
+    check_game_states(batch, params)
     ratio = params.evader_max_speed / params.pursuer_max_speed
     if ratio < MIN_SPEED_RATIO:
         raise ValueError(
             f"evader_max_speed / pursuer_max_speed = {ratio:g} is below {MIN_SPEED_RATIO:g}, "
             f"where the solver's tolerances no longer resolve the evader's motion"
-        )
-    speed = np.hypot(batch[:, 2], batch[:, 3])
-    over = speed > params.pursuer_max_speed * (1.0 + 1e-9)
-    if np.any(over):
-        raise ValueError(
-            f"pursuer speed {speed[over].max():g} exceeds pursuer_max_speed "
-            f"{params.pursuer_max_speed:g} in {int(over.sum())} state(s): the pursuer's speed "
-            f"never exceeds its cap"
         )
     length = params.pursuer_max_speed**2 / params.pursuer_max_accel
     dist = np.hypot(batch[:, 4] - batch[:, 0], batch[:, 5] - batch[:, 1])

@@ -126,7 +126,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import numpy.typing as npt
 
-from baselines.nash import NashSolution  # the result container only: no maths shared
+from baselines.nash import NashSolution  # the result container
+from baselines.numerics import golden_min  # a generic 1-D search, not the game's maths
 from pe_env.params import GameParams
 
 __all__ = ["NashSolution", "solve"]
@@ -1710,28 +1711,6 @@ def _thrust_grid(dx, dy, vx, vy):
     return th, th_prev, th_next, sat
 
 
-def _golden_min(fun, lo, hi, n_iter=_GOLDEN_ITER):
-    """Golden-section minimum of ``fun`` (vectorised over rows) on ``[lo, hi]``: ``(x, f)``,
-    the best point evaluated (so a minimum at a kink or at an end of the bracket is found too)."""
-    g = 0.5 * (np.sqrt(5.0) - 1.0)
-    x1 = hi - g * (hi - lo)
-    x2 = lo + g * (hi - lo)
-    f1, f2 = fun(x1), fun(x2)
-    for _ in range(n_iter):
-        left = f1 <= f2
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-        xn = np.where(left, hi - g * (hi - lo), lo + g * (hi - lo))
-        fn = fun(xn)
-        x2, f2, x1, f1 = (
-            np.where(left, x1, xn),
-            np.where(left, f1, fn),
-            np.where(left, xn, x2),
-            np.where(left, fn, f2),
-        )
-    return np.where(f1 <= f2, x1, x2), np.minimum(f1, f2)
-
-
 class _Lines:
     """Straight-line evaders (one state each, scaled units) and their dilated first contact."""
 
@@ -1879,7 +1858,7 @@ class _Lines:
             i = np.concatenate(brk_i)
             lo = np.concatenate(brk_lo)
             hi = np.concatenate(brk_hi)
-            x, _ = _golden_min(lambda z: self.objective(i, z)[0], lo, hi)
+            x, _ = golden_min(lambda z: self.objective(i, z)[0], lo, hi, _GOLDEN_ITER)
             f, ok = self.objective(i, x)
             f = np.where(ok, f, np.inf)
             better = np.full(q, np.inf)
