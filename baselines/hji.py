@@ -858,7 +858,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     """Feedback bracket vs the paper's V vs the exploitability found against each pursuer."""
-    from baselines.exploit import exploit_pursuer, random_states
+    from baselines.exploit import QUICK_GRID, exploit_pursuer, random_states
     from baselines.nash import solve
 
     grids = [load_grid(p) for p in args.grid] if args.grid else []
@@ -875,10 +875,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                 random_states(args.random, args.seed),
             )
         )
-    quick = {
-        "n_headings": 8, "time_fractions": (0.3, 0.6, 0.9), "second_fractions": (0.2, 0.4),
-        "top": 2, "refine_rounds": args.refine,
-    }  # fmt: skip
+    quick = {**QUICK_GRID, "refine_rounds": args.refine}
     print(
         f"radius {args.radius:g}, dt {args.dt:g}, max_time {args.max_time:g} s; exploit: 8 "
         f"headings, switches at 0.3/0.6/0.9 V, {args.refine} refine rounds (lower bounds)"

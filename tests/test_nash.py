@@ -451,7 +451,7 @@ def test_no_nan_or_exception_in_a_wide_box(data, radius):
         [0.0, 0.0, 1.0, 0.0, -5.0, 0.0],  # evader behind on the line of motion
         [0.0, 0.0, 2.0, 0.0, 0.5, 0.0],  # capped, evader just ahead
         [0.0, 0.0, -2.0, 0.0, 0.5, 0.0],  # capped, evader just behind
-        [0.0, 0.0, 0.5, 0.0, 1.0, 0.0],  # the end-game trap of notes item 2: d = 2 v̄E²/āP
+        [0.0, 0.0, 0.5, 0.0, 1.0, 0.0],  # the end-game trap (docs/paper.md): d = 2 v̄E²/āP
         [1.0, 1.0, 0.3, -0.2, 1.0, 1.0],  # agents coincide
         [0.0, 0.0, 0.0, 0.0, 1e-9, 0.0],  # nearly coincide
     ],

@@ -26,7 +26,7 @@ All computations run in units where ``ā_P = v̄_P = 1`` (lengths ``v̄P²/āP``
   θE at which the two meet. On the saturated arc (τ >= t_θ) a θP gives at most two times, the
   roots of the quadratic (t2t)/(tpm) (the larger is the paper's eq. (oppr) objective), kept only
   where ``τ >= t_θ`` (the paper does not check this; it is what makes (oppr)'s spurious maxima,
-  notes item 3). On the circular arc (τ <= t_θ) Z is the intersection of two circles, sampled in τ
+  docs/paper.md). On the circular arc (τ <= t_θ) Z is the intersection of two circles, sampled in τ
   between consecutive roots of the tangency quartics ``Γ∓(τ) = |c_P - c_E|² - (R_P ∓ R_E)²``
   (the internal one is eq. (queq); the external one bounds the intervals where the circles meet).
 * **Lower envelope.** ``T(θE)`` is the smallest τ over the points of Z above θE. Because the curve
@@ -71,7 +71,7 @@ Quartic roots (eq. (queq) and the line quartic): the roots in ``(0, t_max]`` are
 the critical points (closed-form cubic, polished by Newton) and refined by safeguarded Newton; a
 critical point where ``|Γ|`` is at rounding level counts as a double root (a tangency that
 rounding would turn into a complex pair), so nothing near-double is dropped, and no root filter
-of the form ``t >= 2 v̄E/āP`` (Algorithm 1, notes items 1 and 5) is used.
+of the form ``t >= 2 v̄E/āP`` (Algorithm 1; docs/paper.md, erratum 2) is used.
 
 Capture radius
 --------------
