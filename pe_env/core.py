@@ -540,8 +540,13 @@ def episode_time(
     capture time carries two roundings whatever its length."""
     if np.ndim(steps) == 0 and np.ndim(elapsed) == 0 and np.ndim(captured) == 0:
         return (steps - 1) * dt + elapsed if captured else steps * dt
-    steps = np.asarray(steps)
-    return np.where(captured, (steps - 1) * dt + elapsed, steps * dt)
+    elapsed = np.asarray(elapsed, dtype=np.float64)
+    steps = np.broadcast_to(np.asarray(steps), elapsed.shape)
+    time = steps * dt
+    rows = np.flatnonzero(captured)  # few: the rest is one product
+    if rows.size:
+        time[rows] = (steps[rows] - 1) * dt + elapsed[rows]
+    return time
 
 
 def step_cost(
@@ -557,7 +562,12 @@ def step_cost(
     each other: the difference is exact, and so is the sum it completes)."""
     if np.ndim(time) == 0 and np.ndim(final) == 0:
         return time - clock if final else elapsed
-    return np.where(final, time - clock, elapsed)
+    rows = np.flatnonzero(final)  # few: the other steps charge their elapsed time
+    if not rows.size:
+        return elapsed
+    paid = np.array(elapsed, dtype=np.float64)
+    paid[rows] = time[rows] - clock[rows]
+    return paid
 
 
 def is_truncated(

@@ -37,6 +37,7 @@ from typing import Any, Literal, Protocol, runtime_checkable
 import numpy as np
 import numpy.typing as npt
 
+from pe_env.dynamics import pursuer_motion
 from pe_env.params import GameParams
 
 __all__ = [
@@ -226,8 +227,6 @@ class EvaderTracker:
     def observe(self, batch: FloatArray) -> FloatArray:
         """The evader's velocity over the last step per row, ``(N, 2)``; NaN where unknown (the
         first state of an episode, or after a jump)."""
-        from pe_env.dynamics import pursuer_motion
-
         n = len(batch)
         if self._rel is None or len(self._rel) != n:
             self.forget(n)

@@ -223,7 +223,7 @@ class GameBatch:
         self.time = core.episode_time(self.steps, elapsed, captured, self.dt)
         truncated = core.is_truncated(self.steps, captured, self.max_steps)
         paid = core.step_cost(self.time, self.clock, elapsed, captured | truncated)
-        self.clock = self.clock + paid
+        self.clock += paid
         reward = core.pursuer_reward(paid, captured, self.capture_bonus)
         if self.reward_shaping is not None:
             potentials = np.where(captured, 0.0, self._phi(result.state))
