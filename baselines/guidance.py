@@ -76,8 +76,7 @@ class InterceptGuidance:
     Args:
         params: the game's bounds.
         dt: the env's control period, used to estimate the evader's velocity from successive
-            states and as the velocity loop's time constant; without it the evader is assumed to
-            flee along the line of sight and the thrust is always full.
+            states and as the velocity loop's time constant (required).
 
     ``reset(states, mask)`` forgets the rows that restart (and a row whose evader jumps starts
     over); the evader's velocity comes from :class:`pe_env.policy.EvaderTracker`, the same on

@@ -444,9 +444,15 @@ class NashPursuer:
         else:
             rows = np.asarray(mask, dtype=bool).reshape(-1)
             self._tracker.forget(n, rows)
-            for memory in (self._course, self._latest, self._first):
-                memory[rows] = np.nan
-            self._turned[rows] = False
+            self._forget_course(rows)
+
+    def _forget_course(self, rows: npt.NDArray[np.bool_]) -> None:
+        """Forget the course estimate and the turn of ``rows`` (the tracker keeps its state)."""
+        assert self._course is not None and self._latest is not None
+        assert self._first is not None and self._turned is not None
+        for memory in (self._course, self._latest, self._first):
+            memory[rows] = np.nan
+        self._turned[rows] = False
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
@@ -461,9 +467,7 @@ class NashPursuer:
         # A row whose evader jumped (a new episode without reset, or a moved state) starts over.
         jumped = ~fresh & np.isfinite(self._course[:, 0])
         if np.any(jumped):
-            for memory in (self._course, self._latest, self._first):
-                memory[jumped] = np.nan
-            self._turned[jumped] = False
+            self._forget_course(jumped)
         first = fresh & ~np.isfinite(self._course[:, 0])
         gain = self.dt / (self.smoothing + self.dt)
         self._course[first] = observed[first]
