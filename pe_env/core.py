@@ -541,10 +541,12 @@ def episode_time(
     if np.ndim(steps) == 0 and np.ndim(elapsed) == 0 and np.ndim(captured) == 0:
         return (steps - 1) * dt + elapsed if captured else steps * dt
     elapsed = np.asarray(elapsed, dtype=np.float64)
-    steps = np.broadcast_to(np.asarray(steps), elapsed.shape)
+    steps = np.asarray(steps)
+    if steps.shape != elapsed.shape:
+        steps = np.broadcast_to(steps, elapsed.shape)
     time = steps * dt
-    rows = np.flatnonzero(captured)  # few: the rest is one product
-    if rows.size:
+    if np.any(captured):  # few rows: the rest is one product
+        rows = np.flatnonzero(captured)
         time[rows] = (steps[rows] - 1) * dt + elapsed[rows]
     return time
 
@@ -562,9 +564,9 @@ def step_cost(
     each other: the difference is exact, and so is the sum it completes)."""
     if np.ndim(time) == 0 and np.ndim(final) == 0:
         return time - clock if final else elapsed
-    rows = np.flatnonzero(final)  # few: the other steps charge their elapsed time
-    if not rows.size:
+    if not np.any(final):  # the usual step: every row charges its elapsed time
         return elapsed
+    rows = np.flatnonzero(final)
     paid = np.array(elapsed, dtype=np.float64)
     paid[rows] = time[rows] - clock[rows]
     return paid
