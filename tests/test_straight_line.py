@@ -1,58 +1,242 @@
-"""The straight-line game against an independent convex program (``tests/reference``).
+"""The exact straight-line game (:mod:`baselines.straight_line`) against an independent convex
+program (``tests/reference/straight_line_socp.py``) and the paper's solution.
 
-Against an evader committed to a line, the earliest capture by the capped double integrator is a
-second-order cone program over piecewise-constant thrust (``straight_line_socp``). Where the
-pursuer never reaches its cap, bang-coast (:func:`baselines.intercept.first_reach`) is exact and
-the two agree; where it does, a pursuer that keeps thrusting on its cap and turns captures
-sooner, so the paper's case-2 value is not the straight-line value of the env's dynamics.
+The cone program knows nothing of the solver's structure: over piecewise-constant thrust with the
+exact hold discretisation every discrete trajectory is a continuous one, so its support function
+is a lower bound of the continuous one and its earliest capture an upper bound, both converging
+as the steps shrink (second order: the limit lies about a third of the 100-to-200-step change
+beyond the 200-step answer). The checks hold the solver within that convergence.
 """
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 import pytest
 
 from baselines.intercept import first_reach
 from baselines.nash import solve, time_to_max_speed
+from baselines.straight_line import intercept, plan_thrust, reachable_support, straight_line_value
 from pe_env import SCENARIOS, GameParams
 
 cvxpy = pytest.importorskip("cvxpy")
-from tests.reference.straight_line_socp import earliest_capture  # noqa: E402
+from tests.reference.straight_line_socp import (  # noqa: E402
+    earliest_capture,
+    earliest_capture_near,
+    support,
+)
 
 PARAMS = GameParams(capture_radius=1e-6)  # next to point capture (first_reach's game)
+# Bounds (āP, v̄P, v̄E) of the oracle's families: Scenario II's, Scenario I's, a pursuer capped
+# at its start speed, a fast evader.
+BOUNDS = [(1.0, 2.0, 0.5), (1.0, 10.0, 0.5), (2.0, 1.0, 0.6), (0.5, 3.0, 1.2)]
+RADII = [0.01, 0.05, 0.2]  # fractions of v̄P²/(4 āP)
 
 
-def _case_one_states(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Slow pursuers, near evaders: the interception comes before the cap."""
+def _game(k: int) -> GameParams:
+    a, v, e = BOUNDS[k % len(BOUNDS)]
+    with warnings.catch_warnings():  # the small radii are below the side-step radius on purpose
+        warnings.simplefilter("ignore", UserWarning)
+        return GameParams(
+            pursuer_max_accel=a, pursuer_max_speed=v, evader_max_speed=e,
+            capture_radius=RADII[k % len(RADII)] * v * v / (4.0 * a),
+        )  # fmt: skip
+
+
+def _state(rng: np.random.Generator, params: GameParams, near: bool) -> np.ndarray:
+    """A state with the pursuer on its cap (30%) or anywhere below, the evader at 0.3-2
+    ``v̄P²/āP`` (``near``: 0.05-0.4, where capture often comes before the cap)."""
+    a, v = params.pursuer_max_accel, params.pursuer_max_speed
+    x = np.zeros(6)
+    speed = v * (1.0 if rng.random() < 0.3 else rng.random()) * (0.3 if near else 1.0)
+    angle = rng.uniform(-np.pi, np.pi, 2)
+    x[2:4] = speed * np.array([np.cos(angle[0]), np.sin(angle[0])])
+    dist = v * v / a * (rng.uniform(0.05, 0.4) if near else rng.uniform(0.3, 2.0))
+    x[4:6] = dist * np.array([np.cos(angle[1]), np.sin(angle[1])])
+    return x
+
+
+def _oracle_cases(n: int, seed: int) -> list[tuple[np.ndarray, GameParams]]:
     rng = np.random.default_rng(seed)
-    states = np.zeros((n, 6))
-    angle = rng.uniform(-np.pi, np.pi, (n, 3))
-    states[:, 2:4] = 0.2 * np.stack([np.cos(angle[:, 0]), np.sin(angle[:, 0])], 1)
-    states[:, 4:6] = rng.uniform(1.0, 1.5, (n, 1)) * np.stack(
+    return [(_state(rng, _game(k), near=k % 4 == 3), _game(k)) for k in range(n)]
+
+
+def _agrees_with_the_oracle(x: np.ndarray, params: GameParams) -> None:
+    """The value, and the earliest capture of its line by the cone program at 100 and 200
+    steps: the program is no sooner than the solver, and later by at most its own change."""
+    sol = straight_line_value(x, params)
+    w = params.evader_max_speed * np.array([np.cos(sol.evader_heading), np.sin(sol.evader_heading)])
+    unit = params.pursuer_max_speed / params.pursuer_max_accel
+    t = sol.capture_time
+    coarse, fine = (
+        earliest_capture_near(x, w, params, n, t, halfwidth=1e-3 * unit, scan=0.1 * unit,
+                              tol=1e-10 * unit)
+        for n in (100, 200)
+    )  # fmt: skip
+    change = abs(coarse - fine)
+    assert fine >= t - 1e-8 * unit, (x, params, t, fine)
+    assert fine - t <= change + 1e-8 * unit, (x, params, t, coarse, fine)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_support_function_matches_the_cone_program(seed):
+    rng = np.random.default_rng(seed)
+    for k in range(6):
+        params = _game(k)
+        a, v = params.pursuer_max_accel, params.pursuer_max_speed
+        speed = v * (1.0 if k % 3 == 0 else rng.random())
+        angle = rng.uniform(-np.pi, np.pi, 2)
+        vel = speed * np.array([np.cos(angle[0]), np.sin(angle[0])])
+        horizon = rng.uniform(0.05, 3.0) * v / a
+        h = float(reachable_support(vel[None], angle[1], horizon, params)[0])
+        d = np.array([np.cos(angle[1]), np.sin(angle[1])])
+        coarse, fine = (support(vel, d, horizon, params, n) for n in (200, 400))
+        assert h >= fine - 1e-9 * v * v / a  # no discrete thrust beats the continuous optimum
+        assert h - fine <= abs(fine - coarse) + 1e-9 * v * v / a
+
+
+@pytest.mark.parametrize("case", range(10))
+def test_value_matches_the_cone_program(case):
+    _agrees_with_the_oracle(*_oracle_cases(10, seed=100)[case])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", range(100))
+def test_value_matches_the_cone_program_on_100_states(case):
+    _agrees_with_the_oracle(*_oracle_cases(100, seed=200)[case])
+
+
+@pytest.mark.parametrize("case", range(4))
+def test_the_evader_heading_is_its_best_line(case):
+    """Turning the evader's line by ±0.05 rad lets the cone program's pursuer capture no later
+    than the value."""
+    x, params = _oracle_cases(4, seed=300)[case]
+    sol = straight_line_value(x, params)
+    unit = params.pursuer_max_speed / params.pursuer_max_accel
+    for turn in (-0.05, 0.05):
+        h = sol.evader_heading + turn
+        w = params.evader_max_speed * np.array([np.cos(h), np.sin(h)])
+        exact = float(intercept(x, w, params).capture_time)
+        assert exact <= sol.capture_time
+        fine = earliest_capture_near(x, w, params, 200, exact, 1e-3 * unit, 0.1 * unit, 1e-10 * unit)
+        assert fine >= exact - 1e-8 * unit
+        assert fine <= sol.capture_time + 1e-5 * unit
+
+
+def test_scenario_ii_known_answers():
+    """The paper's Nash line of Scenario II at radius 0.01 is first reachable at 5.329 s (the
+    cone program: 5.32903 / 5.32895 s at 100 / 400 steps); the straight-line value itself is
+    5.3359 s at point capture against the paper's 5.4073, on a line 0.0236 rad off the paper's.
+    On the third branch the radius only shifts the value: ``V(r) = V(0) - r / (v̄P - v̄E)``."""
+    sc = SCENARIOS["II"]
+    x = sc.initial_state
+    paper = solve(x, sc.params.replace(capture_radius=0.0))
+    w = sc.params.evader_max_speed * np.array(
+        [np.cos(paper.evader_heading), np.sin(paper.evader_heading)]
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        at_001 = sc.params.replace(capture_radius=0.01)
+        point = sc.params.replace(capture_radius=0.0)
+    line = intercept(x, w, at_001)
+    assert line.capture_time == pytest.approx(5.329, abs=1e-3)
+    assert line.capture_time == pytest.approx(earliest_capture(x, w, at_001, 200, scan=0.1), abs=1e-4)
+    value = straight_line_value(x, point)
+    assert value.regime == 3
+    assert value.capture_time == pytest.approx(5.3359, abs=1e-4)
+    assert value.capture_time < 0.99 * paper.capture_time
+    for r in (0.01, 0.2):
+        shifted = straight_line_value(x, sc.params.replace(capture_radius=r)).capture_time
+        assert shifted == pytest.approx(value.capture_time - r / 1.5, abs=1e-12)
+
+
+def test_equals_the_paper_where_the_cap_is_out_of_reach():
+    """Where the pursuer cannot reach its cap before the paper's value (its case 1 with room to
+    spare), the reachable sets agree and so do the values, to 1e-9."""
+    rng = np.random.default_rng(5)
+    p = GameParams(pursuer_max_accel=1.0, pursuer_max_speed=10.0, evader_max_speed=0.5)
+    x = np.zeros((4000, 6))
+    speed = rng.uniform(0.0, 3.0, 4000)
+    angle = rng.uniform(-np.pi, np.pi, (4000, 2))
+    x[:, 2:4] = speed[:, None] * np.stack([np.cos(angle[:, 0]), np.sin(angle[:, 0])], 1)
+    x[:, 4:6] = rng.uniform(0.5, 6.0, (4000, 1)) * np.stack(
         [np.cos(angle[:, 1]), np.sin(angle[:, 1])], 1
     )
-    w = PARAMS.evader_max_speed * np.stack([np.cos(angle[:, 2]), np.sin(angle[:, 2])], 1)
-    return states, w
+    paper = solve(x, p)
+    clear = speed + p.pursuer_max_accel * paper.capture_time < 0.95 * p.pursuer_max_speed
+    assert clear.sum() > 1000
+    exact = straight_line_value(x[clear], p)
+    np.testing.assert_allclose(exact.capture_time, paper.capture_time[clear], rtol=1e-9)
+    assert np.all(exact.regime == 1)
+
+
+@pytest.mark.parametrize("bounds", BOUNDS)
+def test_never_later_than_bang_coast(bounds):
+    """The bang-coast region is inside the reachable set: the exact value is at most the
+    paper's everywhere, and the exact intercept of any line at most bang-coast's."""
+    a, v, e = bounds
+    p = GameParams(pursuer_max_accel=a, pursuer_max_speed=v, evader_max_speed=e,
+                   capture_radius=0.2 * v * v / (4 * a))  # fmt: skip
+    rng = np.random.default_rng(7)
+    x = np.stack([_state(rng, p, near=i % 3 == 0) for i in range(600)])
+    exact, paper = straight_line_value(x, p), solve(x, p)
+    assert np.all(exact.capture_time <= paper.capture_time * (1.0 + 1e-9) + 1e-12)
+    h = rng.uniform(-np.pi, np.pi, len(x))
+    w = e * rng.uniform(0.0, 1.0, (len(x), 1)) * np.stack([np.cos(h), np.sin(h)], 1)
+    point = p.replace(capture_radius=0.0)
+    line = intercept(x, w, point)
+    bang_coast, _ = first_reach(x, w, p)
+    assert np.all(line.capture_time <= bang_coast * (1.0 + 1e-9) + 1e-12)
 
 
 def test_bang_coast_is_the_earliest_capture_where_the_cap_is_out_of_reach():
-    states, w = _case_one_states(4, seed=0)
+    rng = np.random.default_rng(0)
+    states = np.zeros((4, 6))
+    angle = rng.uniform(-np.pi, np.pi, (4, 3))
+    states[:, 2:4] = 0.2 * np.stack([np.cos(angle[:, 0]), np.sin(angle[:, 0])], 1)
+    states[:, 4:6] = rng.uniform(1.0, 1.5, (4, 1)) * np.stack(
+        [np.cos(angle[:, 1]), np.sin(angle[:, 1])], 1
+    )
+    w = PARAMS.evader_max_speed * np.stack([np.cos(angle[:, 2]), np.sin(angle[:, 2])], 1)
     time, heading = first_reach(states, w, PARAMS)
     assert np.all(time < time_to_max_speed(states[:, 2:4], heading, PARAMS))  # case 1
+    point = PARAMS.replace(capture_radius=0.0)  # first_reach's game
+    np.testing.assert_allclose(intercept(states, w, point).capture_time, time, rtol=1e-9)
     for x, wi, t in zip(states, w, time, strict=True):
         assert earliest_capture(x, wi, PARAMS, n_steps=100, scan=0.1) == pytest.approx(t, abs=1e-4)
 
 
-def test_on_the_cap_a_turning_pursuer_beats_bang_coast_on_scenario_ii_nash_line():
-    """The known answer: the paper's Nash line of Scenario II, radius 0.01, is first reachable at
-    5.329 s (200 steps; 5.32903 at 100, 5.32895 at 400), against bang-coast's 5.4073 s at point
-    capture (about 5.401 s at 0.01)."""
+def test_the_plan_flown_meets_the_line():
+    """The open-loop plan, integrated finely with its own thrust, ends within the radius of
+    the evader's line point at the capture time (Scenario II, both a free arc and a slide)."""
     sc = SCENARIOS["II"]
-    x = sc.initial_state
-    heading = float(solve(x, sc.params).evader_heading)  # the paper's point-capture Nash line
-    w = sc.params.evader_max_speed * np.array([np.cos(heading), np.sin(heading)])
-    params = sc.params.replace(capture_radius=0.01)
-    exact = earliest_capture(x, w, params, n_steps=200, scan=0.1)
-    assert exact == pytest.approx(5.329, abs=1e-3)
-    bang_coast, _ = first_reach(x[None], w[None], sc.params)  # point capture: 5.4073
-    assert exact < 0.99 * float(bang_coast[0])  # more than 1% sooner than the paper's V
+    p = sc.params
+    for x in (sc.initial_state, np.array([0.0, 0.0, 1.2, -1.6, 3.0, 1.0])):
+        sol = straight_line_value(x, p)
+        n = 20000
+        dt = sol.capture_time / n
+        pos, vel = x[0:2].copy(), x[2:4].copy()
+        for k in range(n):
+            u = plan_thrust(sol, (k + 0.5) * dt)[0]
+            vel = vel + u * dt
+            speed = np.hypot(*vel)
+            if speed > p.pursuer_max_speed:
+                vel *= p.pursuer_max_speed / speed
+            pos = pos + vel * dt
+        w = p.evader_max_speed * np.array([np.cos(sol.evader_heading), np.sin(sol.evader_heading)])
+        target = x[4:6] + w * sol.capture_time
+        assert np.hypot(*(pos - target)) <= p.capture_radius + 2e-3
+
+
+def test_bad_input_is_refused():
+    p = GameParams()
+    x = SCENARIOS["II"].initial_state
+    with pytest.raises(ValueError, match="evader_velocity"):
+        intercept(x, [1.0, 0.0], p)  # above v̄E
+    with pytest.raises(ValueError, match="evader_velocity"):
+        intercept(x, [np.nan, 0.0], p)
+    with pytest.raises(ValueError):
+        straight_line_value(np.array([0.0, 0.0, 3.0, 0.0, 1.0, 1.0]), p)  # above the cap
+    with pytest.raises(ValueError, match="horizon"):
+        reachable_support([[0.0, 0.0]], 0.0, -1.0, p)

@@ -55,6 +55,43 @@ def _program(n_steps: int, params: GameParams) -> tuple:
     return _PROGRAMS[key]
 
 
+_SUPPORTS: dict[tuple[int, float, float], tuple] = {}
+
+
+def support(
+    velocity: npt.ArrayLike, direction: npt.ArrayLike, T: float, params: GameParams, n_steps: int
+) -> float:
+    """``max d·p(T)`` from the origin at ``velocity`` over piecewise-constant thrust on
+    ``n_steps`` steps (a lower bound of the continuous support function, converging to it)."""
+    import cvxpy as cp
+
+    key = (n_steps, params.pursuer_max_accel, params.pursuer_max_speed)
+    if key not in _SUPPORTS:
+        h = cp.Parameter(nonneg=True)
+        start, dh, dh2 = cp.Parameter(2), cp.Parameter(2), cp.Parameter(2)
+        u = cp.Variable((n_steps, 2))
+        v = cp.Variable((n_steps + 1, 2))
+        # d·p(T) = (h d)·Σ v + (h² d / 2)·Σ u, the products given as parameters (DPP).
+        objective = dh @ cp.sum(v[:-1], axis=0) + dh2 @ cp.sum(u, axis=0)
+        constraints = [
+            v[0] == start,
+            v[1:] == v[:-1] + h * u,
+            cp.norm(u, axis=1) <= params.pursuer_max_accel,
+            cp.norm(v[1:], axis=1) <= params.pursuer_max_speed,
+        ]
+        _SUPPORTS[key] = (cp.Problem(cp.Maximize(objective), constraints), h, start, dh, dh2)
+    problem, h, start, dh, dh2 = _SUPPORTS[key]
+    step = T / n_steps
+    d = np.asarray(direction, dtype=np.float64)
+    h.value = step
+    start.value = np.asarray(velocity, dtype=np.float64)
+    dh.value, dh2.value = step * d, 0.5 * step * step * d
+    problem.solve(solver="CLARABEL")
+    if problem.status not in ("optimal", "optimal_inaccurate"):
+        raise RuntimeError(f"the cone program did not solve: {problem.status}")
+    return float(problem.value)
+
+
 def miss_distance(
     state: npt.ArrayLike, evader_velocity: npt.ArrayLike, T: float, params: GameParams, n_steps: int
 ) -> float:
@@ -103,6 +140,53 @@ def earliest_capture(
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
         if miss_distance(state, evader_velocity, mid, params, n_steps) <= r:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def earliest_capture_near(
+    state: npt.ArrayLike,
+    evader_velocity: npt.ArrayLike,
+    params: GameParams,
+    n_steps: int,
+    guess: float,
+    halfwidth: float = 1e-3,
+    scan: float = 0.1,
+    tol: float = 1e-8,
+) -> float:
+    """:func:`earliest_capture` where an answer near ``guess`` is expected: a scan at ``scan``
+    seconds from 0 to ``guess - halfwidth`` (a feasible time there is returned as found, bisected
+    in its scan step), then a bisection in ``[guess - halfwidth, guess + halfwidth]`` (widened
+    upwards until feasible). The scan steps over windows of feasibility narrower than ``scan``
+    (a flyby seen edge-on)."""
+    r = params.capture_radius
+
+    def reach(t: float) -> bool:
+        return miss_distance(state, evader_velocity, t, params, n_steps) <= r
+
+    x = np.asarray(state, dtype=np.float64)
+    if np.hypot(*(x[4:6] - x[0:2])) <= r:
+        return 0.0
+    lo = max(guess - halfwidth, 0.0)
+    t = scan
+    prev = 0.0
+    while t < lo:
+        if reach(t):
+            lo, hi = prev, t
+            break
+        prev, t = t, t + scan
+    else:
+        hi = guess + halfwidth
+        while not reach(hi):
+            lo, hi = hi, hi + 2.0 * halfwidth
+            halfwidth *= 2.0
+        if reach(lo):  # the scan's last step holds the first feasible time
+            lo = prev
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if reach(mid):
             hi = mid
         else:
             lo = mid

@@ -1,0 +1,660 @@
+"""The exact straight-line game of the capped double integrator (compiled).
+
+Against an evader that keeps one velocity ``w`` (``|w| <= v̄E``), the earliest time the pursuer
+(thrust ``|u| <= āP``, speed ``|v| <= v̄P``) can be within ``r`` of it, and the evader's best
+line: the straight-line value ``V_sl(x) = max over w of T(w)``. The paper's solution
+(:func:`baselines.nash.solve`) bounds the pursuer by "full thrust along one heading, then coast"
+trajectories; that is exact until the pursuer reaches its cap, and late beyond it: a pursuer that
+keeps thrusting on its cap and turns gets there sooner. ``docs/straight_line.md`` derives what
+follows; in short:
+
+* **Support function.** The positions the pursuer can reach at ``T`` form a convex set ``R(T)``;
+  its support in a direction ``d`` is ``xP·d + h(d, T)``, ``h = max ∫ d·v dt``. In the frame of
+  ``d`` (``v0 = (a0, b0)``, ``b0 >= 0`` by symmetry; units ``āP = v̄P = 1``) the maximiser is
+  (Pontryagin with the state constraint, costate ``λ(t) = (cx - t, c)``):
+
+  1. ``T <= t_h = sqrt(1 - b0²) - a0``: full thrust along ``d`` (the cap is not reached);
+  2. a free arc on the linear tangent law ``u ∝ (cx - t, c)`` (its velocity a catenary in closed
+     form) that meets the cap tangentially at ``θ1`` (angle from ``d``), a slide along the cap
+     at full tangential thrust to ``θT``, the horizon; the Hamiltonian ``v_x + |λ| = cos θT``
+     fixes ``|λ(0)|`` and a scalar equation in ``θ1`` fixes the arc;
+  3. past the time ``t2`` at which the slide reaches ``θT = 0``: coast at ``v̄P d``, and
+     ``h = T - D`` with the deficit ``D = t2 - h(t2)``.
+
+* **Earliest capture of a line, value.** Capture at ``T`` iff ``d·(q(T) - xP) <= h(d, T) + r``
+  for every ``d`` (``q = xE + w t``). For one ``d`` the gap ``φ(d, T) = h + r - d·(Δ + w T)`` is
+  convex in ``T``; its last root ``τ(d)`` is where ``d`` stops separating. ``T(w) = max_d τ(d)``;
+  at the maximiser the evader's best ``w`` is ``v̄E d`` (its gain ``∂φ/∂w = -T d``), so
+  ``V_sl = max_d τ(d)`` with ``w = v̄E d``, and the evader runs along ``d*``. On the third
+  branch ``τ(d) = (d·Δ + D(d) - r) / (v̄P - d·w)`` in closed form.
+
+The maximum over ``d`` is a scan of :data:`_N_SCAN` directions refined by Illinois on the
+stationarity ``d⊥·(S(d, τ) - q(τ)) = 0`` (``S`` the support point; the envelope theorem gives it).
+Every kernel is scalar and compiled (``numba``, cached); the batch runs over threads
+(:func:`baselines.numerics.run_rows`).
+
+The tests hold it to an independent convex program (``tests/reference/straight_line_socp.py``)
+and, where the cap is out of reach, to :func:`baselines.nash.solve`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+from baselines.numerics import run_rows
+from pe_env.params import GameParams
+from pe_env.policy import as_state_batch, check_game_states
+
+__all__ = ["StraightLinePlan", "intercept", "plan_thrust", "reachable_support", "straight_line_value"]
+
+FloatArray = npt.NDArray[np.float64]
+
+# Directions scanned before the refinement, Illinois steps, and the tolerances of the roots.
+_N_SCAN = 16
+# Directions of the first-contact chain, evader headings and golden steps of its slow path.
+_N_SLOW = 64
+_N_HEADINGS = 24
+_N_GOLDEN = 44
+# Rounds of the chain and its check against every direction.
+_N_ROUNDS = 24
+_N_ROOT = 80
+_XTOL = 1e-15
+# A pursuer this close (relative) to its cap is on it.
+_ON_CAP = 1e-12
+# Plan columns: regime (1, 2, 3), direction angle, the reflection sign of the frame, θT, θ1,
+# t1, c (the costate's second component, <= 0), cx, the time of the plan.
+_PLAN = 9
+
+
+@njit(cache=True, error_model="numpy")
+def _arc(th1, cos_t, a0, b):
+    """The free arc that meets the cap tangentially at angle ``th1`` with Hamiltonian ``cos_t``.
+
+    Returns ``(g, k, cx, s1, t1, q)``: ``g`` the mismatch of its velocity's second component at
+    the cap (zero on the optimal arc), ``k = -c``, the costate's ``cx``, ``s1 = cx - t1``, the
+    arc's duration and ``q`` (``asinh(q) = asinh(cx/k) - asinh(s1/k)``)."""
+    ct = math.cos(th1)
+    st = math.sin(th1)
+    rho1 = max(cos_t - ct, 0.0)
+    k = rho1 * ct
+    s1 = rho1 * st
+    r0 = cos_t - a0
+    cx = math.sqrt(max(r0 * r0 - k * k, 0.0))
+    den = cx + s1
+    t1 = (ct - a0) * (r0 + rho1) / den if den > 0.0 else 0.0
+    t1 = max(t1, 0.0)
+    qden = cx * rho1 + s1 * r0
+    if k > 0.0 and qden > 0.0:
+        q = t1 * den / qden
+        drop = k * math.asinh(q)
+    else:
+        q = 0.0
+        drop = 0.0
+    return b - drop - st, k, cx, s1, t1, q
+
+
+@njit(cache=True, error_model="numpy")
+def _secant(lo, hi, f_lo, f_hi):
+    """The next point of Illinois regula falsi in the bracket (its middle if the secant leaves
+    it)."""
+    x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+    return x if min(lo, hi) < x < max(lo, hi) else 0.5 * (lo + hi)
+
+
+@njit(cache=True, error_model="numpy")
+def _narrow(lo, hi, f_lo, f_hi, side, x, fx):
+    """The bracket after the value ``fx`` at ``x`` (``f_lo``, ``f_hi`` of opposite signs): the
+    end of the same sign moves, and an end kept twice in a row has its value halved."""
+    if (fx > 0.0) == (f_lo > 0.0):
+        if side == 1:
+            f_hi *= 0.5
+        return x, hi, fx, f_hi, 1
+    if side == -1:
+        f_lo *= 0.5
+    return lo, x, f_lo, fx, -1
+
+
+@njit(cache=True, error_model="numpy")
+def _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, offset, slope, by_time):
+    """The ``θT`` in the bracket where ``X(θT) + offset - slope T(θT)`` vanishes, on the paths
+    of :func:`_path` (the gap ``φ``, with ``offset = r - d·Δ`` and ``slope = e``); with
+    ``by_time``, where ``T(θT) + offset`` does (the path of duration ``-offset``)."""
+    side = 0
+    x = lo
+    for _ in range(_N_ROOT):
+        x = _secant(lo, hi, f_lo, f_hi)
+        tt, xx = _path(x, a0, b, on_cap)[:2]
+        fx = (tt + offset) if by_time else (xx + offset - slope * tt)
+        if fx == 0.0:
+            return x
+        lo, hi, f_lo, f_hi, side = _narrow(lo, hi, f_lo, f_hi, side, x, fx)
+        if abs(hi - lo) <= _XTOL:
+            break
+    return lo if abs(f_lo) <= abs(f_hi) else hi
+
+
+@njit(cache=True, error_model="numpy")
+def _entry(th_t, a0, b, on_cap):
+    """The entry angle ``θ1`` of the optimal path whose slide ends at ``θT`` (``th_t``):
+    the root of :func:`_arc`'s mismatch in ``[θT, hi]``, ``hi`` the nearer of the tangency
+    limit ``cos θ1 = cos θT / 2`` and ``t1 = 0`` (``cos θ1 = a0``)."""
+    cos_t = math.cos(th_t)
+    hug = math.acos(min(max(0.5 * cos_t, -1.0), 1.0))
+    start = math.atan2(b, a0) if on_cap else math.acos(min(max(a0, -1.0), 1.0))
+    hi = min(hug, start)
+    lo = th_t
+    if hi <= lo:
+        return lo
+    f_lo = _arc(lo, cos_t, a0, b)[0]
+    if f_lo <= 0.0:
+        return lo
+    f_hi = _arc(hi, cos_t, a0, b)[0]
+    if f_hi >= 0.0:
+        return hi
+    side = 0
+    for _ in range(_N_ROOT):
+        x = _secant(lo, hi, f_lo, f_hi)
+        fx = _arc(x, cos_t, a0, b)[0]
+        if fx == 0.0:
+            return x
+        lo, hi, f_lo, f_hi, side = _narrow(lo, hi, f_lo, f_hi, side, x, fx)
+        if hi - lo <= _XTOL * (1.0 + hi):
+            break
+    return lo if abs(f_lo) <= abs(f_hi) else hi
+
+
+@njit(cache=True, error_model="numpy")
+def _path(th_t, a0, b, on_cap):
+    """The support path whose slide ends at ``θT``: ``(T, X, Y, θ1, t1, c, cx)`` with ``T`` its
+    duration and ``(X, Y)`` its displacement in the frame of ``d`` (``b >= 0``)."""
+    cos_t = math.cos(th_t)
+    th1 = _entry(th_t, a0, b, on_cap)
+    g, k, cx, s1, t1, q = _arc(th1, cos_t, a0, b)
+    r0 = cos_t - a0
+    rho1 = max(cos_t - math.cos(th1), 0.0)
+    ash = math.asinh(q)
+    x = cos_t * t1 - 0.5 * (cx * r0 - s1 * rho1) - 0.5 * k * k * ash
+    y = b * t1 - k * (r0 - rho1 - s1 * ash)
+    x += math.sin(th1) - math.sin(th_t)
+    y += cos_t - math.cos(th1)
+    return t1 + th1 - th_t, x, y, th1, t1, -k, cx
+
+
+@njit(cache=True, error_model="numpy")
+def _tau(alpha, vx, vy, dx, dy, wx, wy, r, out):
+    """The last root ``τ(d)`` of the gap ``φ(d, T)`` for ``d = (cos α, sin α)`` (scaled units),
+    with the stationarity residual ``F = d⊥·(S - q)`` at it. ``out`` receives the plan
+    (:data:`_PLAN` columns). Returns ``(τ, F)``."""
+    ca = math.cos(alpha)
+    sa = math.sin(alpha)
+    a0 = vx * ca + vy * sa
+    b0 = -vx * sa + vy * ca
+    sign = 1.0 if b0 >= 0.0 else -1.0
+    b = abs(b0)
+    dd = dx * ca + dy * sa  # d·Δ
+    dp = -dx * sa + dy * ca  # d⊥·Δ
+    e = wx * ca + wy * sa  # d·w
+    ep = -wx * sa + wy * ca  # d⊥·w
+    speed2 = a0 * a0 + b * b
+    on_cap = speed2 >= 1.0 - _ON_CAP
+    out[1] = alpha
+    out[2] = sign
+    # Branch 3: the long path (slide to θT = 0, then coast at v̄P d).
+    t2, x2, y2, th1, t1, c, cx = _path(0.0, a0, b, on_cap)
+    t3 = (dd + t2 - x2 - r) / (1.0 - e)
+    if t3 >= t2:
+        out[0], out[3], out[4], out[5], out[6], out[7], out[8] = 3.0, 0.0, th1, t1, c, cx, t3
+        return t3, sign * y2 - dp - ep * t3
+    t_h = max(math.sqrt(max(1.0 - b * b, 0.0)) - a0, 0.0)
+    phi_h = a0 * t_h + 0.5 * t_h * t_h + r - dd - e * t_h
+    if phi_h <= 0.0 and t_h < t2:
+        # Branch 2: the slide ends at θT in (0, θh]; φ rises from <= 0 to > 0 along θT -> 0.
+        lo, hi = 0.0, math.asin(min(b, 1.0))  # φ(lo) > 0 >= φ(hi)
+        f_lo = (1.0 - e) * (t2 - t3)
+        f_hi = phi_h
+        th = _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, r - dd, e, False)
+        tt, xx, yy, th1, t1, c, cx = _path(th, a0, b, on_cap)
+        out[0], out[3], out[4], out[5], out[6], out[7], out[8] = 2.0, th, th1, t1, c, cx, tt
+        return tt, sign * yy - dp - ep * tt
+    # Branch 1: full thrust along d; the larger root of T²/2 + (a0 - e) T + r - d·Δ.
+    p = a0 - e
+    disc = p * p - 2.0 * (r - dd)
+    t = -p + math.sqrt(disc) if disc >= 0.0 else 0.0
+    t = max(t, 0.0)
+    out[0], out[3], out[4], out[5], out[6], out[7], out[8] = 1.0, 0.0, 0.0, t, 0.0, 0.0, t
+    return t, sign * b * t - dp - ep * t
+
+
+@njit(cache=True, error_model="numpy")
+def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch):
+    """``max_d τ(d)`` (the line ``w``, or with ``evader_speed > 0`` the evader's best line
+    ``w = evader_speed · d``) and its plan. Returns ``τ``."""
+    step = 2.0 * math.pi / _N_SCAN
+    base = math.atan2(dy, dx)
+    best = -1.0
+    i_best = 0
+    fs = np.empty(_N_SCAN)
+    for i in range(_N_SCAN):
+        al = base + i * step
+        if evader_speed > 0.0:
+            wx, wy = evader_speed * math.cos(al), evader_speed * math.sin(al)
+        t, f = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)
+        fs[i] = f
+        if t > best:
+            best, i_best = t, i
+            plan[:] = scratch
+    # dτ/dα has the sign of -F: bracket the maximum next to the best scan point.
+    if fs[i_best] < 0.0:
+        lo, hi, f_lo = base + i_best * step, base + (i_best + 1) * step, fs[i_best]
+        f_hi = fs[(i_best + 1) % _N_SCAN]
+    else:
+        lo, hi, f_hi = base + (i_best - 1) * step, base + i_best * step, fs[i_best]
+        f_lo = fs[(i_best - 1) % _N_SCAN]
+    if not (f_lo < 0.0 < f_hi):
+        return best
+    side = 0
+    for _ in range(_N_ROOT):
+        al = _secant(lo, hi, f_lo, f_hi)
+        if evader_speed > 0.0:
+            wx, wy = evader_speed * math.cos(al), evader_speed * math.sin(al)
+        t, f = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)
+        if t > best:
+            best = t
+            plan[:] = scratch
+        if f == 0.0:
+            break
+        lo, hi, f_lo, f_hi, side = _narrow(lo, hi, f_lo, f_hi, side, al, f)
+        if hi - lo <= 1e-13:
+            break
+    return best
+
+
+@njit(cache=True, error_model="numpy")
+def _frame(alpha, vx, vy, dx, dy, wx, wy):
+    """The state in the frame of ``d = (cos α, sin α)``: ``(a0, |b0|, on_cap, d·Δ, d·w)``."""
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    a0 = vx * ca + vy * sa
+    b = abs(-vx * sa + vy * ca)
+    return a0, b, a0 * a0 + b * b >= 1.0 - _ON_CAP, dx * ca + dy * sa, wx * ca + wy * sa
+
+
+@njit(cache=True, error_model="numpy")
+def _support(a0, b, on_cap, T):
+    """``h(d, T)``, the support of the pursuer's reachable positions in the frame of ``d``."""
+    t_h = max(math.sqrt(max(1.0 - b * b, 0.0)) - a0, 0.0)
+    if T <= t_h:
+        return a0 * T + 0.5 * T * T
+    t2, x2 = _path(0.0, a0, b, on_cap)[:2]
+    if T >= t2:
+        return x2 + T - t2
+    th = _slide_root(0.0, math.asin(min(b, 1.0)), t2 - T, t_h - T, a0, b, on_cap, -T, 0.0, True)
+    return _path(th, a0, b, on_cap)[1]
+
+
+@njit(cache=True, error_model="numpy")
+def _first_root(a0, b, on_cap, dd, e, r):
+    """The first root ``a(d)`` of the gap ``φ(d, ·)``: ``-inf`` where ``φ(d, 0) < 0``, ``inf``
+    where ``φ(d, ·)`` never goes below zero (``φ`` is convex in ``T``, least where the
+    pursuer's terminal speed along ``d`` equals ``e``)."""
+    c0 = r - dd
+    if c0 < 0.0:
+        return -math.inf
+    if e <= a0:
+        return math.inf
+    t_h = max(math.sqrt(max(1.0 - b * b, 0.0)) - a0, 0.0)
+    p = a0 - e
+    disc = p * p - 2.0 * c0
+    small = -p - math.sqrt(max(disc, 0.0))  # the quadratic's smaller root
+    if e - a0 <= t_h:  # φ least on the first branch
+        return small if disc > 0.0 else math.inf
+    th_min = math.acos(e)  # C = cos θT = e on the slide
+    t_min, x_min = _path(th_min, a0, b, on_cap)[:2]
+    if x_min + c0 - e * t_min >= 0.0:
+        return math.inf
+    if disc > 0.0 and small <= t_h:
+        return small
+    phi_h = a0 * t_h + 0.5 * t_h * t_h + c0 - e * t_h
+    th = _slide_root(math.asin(min(b, 1.0)), th_min, phi_h, x_min + c0 - e * t_min,
+                     a0, b, on_cap, c0, e, False)  # fmt: skip
+    return _path(th, a0, b, on_cap)[0]
+
+
+@njit(cache=True, error_model="numpy")
+def _gap_at(alpha, vx, vy, dx, dy, wx, wy, r, T):
+    """The gap ``φ(d, T) = h(d, T) + r - d·(Δ + w T)`` for ``d = (cos α, sin α)``."""
+    a0, b, on_cap, dd, e = _frame(alpha, vx, vy, dx, dy, wx, wy)
+    return _support(a0, b, on_cap, T) + r - dd - e * T
+
+
+@njit(cache=True, error_model="numpy")
+def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, starts, ends, plans):
+    """The earliest capture ``T(w)`` of the line ``w`` and its plan.
+
+    ``T(w) = max_d τ(d)`` wherever the maximiser separates the agents at the start
+    (``d·Δ > r``): then no capture comes sooner. Elsewhere a fast pursuer can meet the line
+    before ``max_d τ``, and then leave it (reachability at ``T`` does not last): the times
+    ``T`` at which ``d`` still separates form the interval ``(a(d), τ(d))``, and ``T(w)`` is the
+    end of the chain of these intervals that starts at 0: over :data:`_N_SLOW` directions, then
+    checked against every direction (the least gap at the chain's end, refined by golden
+    section), each direction that still separates there extending the chain to its ``τ``
+    (which converges on the local maximum of ``τ`` that ends the chain)."""
+    best = _best(vx, vy, dx, dy, wx, wy, r, 0.0, plan, scratch)
+    if math.cos(plan[1]) * dx + math.sin(plan[1]) * dy > r:
+        return best
+    m = len(starts)
+    base = math.atan2(dy, dx)
+    step = 2.0 * math.pi / m
+    for j in range(m):
+        al = base + j * step
+        ends[j] = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)[0]
+        plans[j, :] = scratch
+        a0, b, on_cap, dd, e = _frame(al, vx, vy, dx, dy, wx, wy)
+        starts[j] = _first_root(a0, b, on_cap, dd, e, r)
+    level = 0.0
+    j_end = -1
+    for _ in range(_N_ROUNDS):
+        # Extend the chain: every scanned interval that starts before the level and ends after.
+        moved = True
+        while moved:
+            moved = False
+            for j in range(m):
+                if starts[j] < level < ends[j]:
+                    level, j_end, moved = ends[j], j, True
+        if j_end >= 0:
+            plan[:] = plans[j_end]
+        # Is the level in some interval between the scanned directions? The least gap over
+        # all directions, from the scan refined by golden section next to its best.
+        worst, j_worst = math.inf, 0
+        for j in range(m):
+            gap = _gap_at(base + j * step, vx, vy, dx, dy, wx, wy, r, level)
+            if gap < worst:
+                worst, j_worst = gap, j
+        lo, hi = base + (j_worst - 1) * step, base + (j_worst + 1) * step
+        g = 0.5 * (math.sqrt(5.0) - 1.0)
+        x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+        f1 = _gap_at(x1, vx, vy, dx, dy, wx, wy, r, level)
+        f2 = _gap_at(x2, vx, vy, dx, dy, wx, wy, r, level)
+        al_worst = base + j_worst * step
+        for _ in range(_N_GOLDEN):
+            if f1 <= f2:
+                hi, x2, f2 = x2, x1, f1
+                x1 = hi - g * (hi - lo)
+                f1 = _gap_at(x1, vx, vy, dx, dy, wx, wy, r, level)
+            else:
+                lo, x1, f1 = x1, x2, f2
+                x2 = lo + g * (hi - lo)
+                f2 = _gap_at(x2, vx, vy, dx, dy, wx, wy, r, level)
+        for al, f in ((x1, f1), (x2, f2)):
+            if f < worst:
+                worst, al_worst = f, al
+        if worst >= -1e-12 * (1.0 + level):
+            break  # no direction separates the agents at the level: the first contact
+        t = _tau(al_worst, vx, vy, dx, dy, wx, wy, r, scratch)[0]
+        if t <= level:
+            break
+        level = t
+        plan[:] = scratch
+    return level
+
+
+@njit(cache=True, error_model="numpy")
+def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, starts, ends, plans):
+    """``V_sl``: ``max_d τ(d)`` with ``w = v̄E d`` where its maximiser separates the agents at
+    the start; elsewhere the best of the first contacts over :data:`_N_HEADINGS` evader
+    headings, refined by golden section next to the best."""
+    best = _best(vx, vy, dx, dy, 0.0, 0.0, r, e_speed, plan, scratch)
+    heading = plan[1]
+    if math.cos(heading) * dx + math.sin(heading) * dy > r:
+        return best, heading
+    # The bound max_d τ(d) is the value if its own line is met no sooner.
+    trial = np.empty(_PLAN)
+    value = _first_contact(vx, vy, dx, dy, e_speed * math.cos(heading),
+                           e_speed * math.sin(heading), r, trial, scratch, starts, ends, plans)  # fmt: skip
+    if value >= best * (1.0 - 1e-12):
+        return best, heading
+    plan[:] = trial
+    step = 2.0 * math.pi / _N_HEADINGS
+    center = heading
+    for k in range(1, _N_HEADINGS):
+        be = heading + k * step
+        t = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
+                           trial, scratch, starts, ends, plans)  # fmt: skip
+        if t > value:
+            value, center = t, be
+            plan[:] = trial
+    g = 0.5 * (math.sqrt(5.0) - 1.0)
+    lo, hi = center - step, center + step
+    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+    f = np.empty(2)
+    for i, be in enumerate((x1, x2)):
+        f[i] = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
+                              trial, scratch, starts, ends, plans)  # fmt: skip
+        if f[i] > value:
+            value, center = f[i], be
+            plan[:] = trial
+    for _ in range(_N_GOLDEN):
+        if f[0] >= f[1]:
+            hi, x2, f[1] = x2, x1, f[0]
+            x1 = be = hi - g * (hi - lo)
+            slot = 0
+        else:
+            lo, x1, f[0] = x1, x2, f[1]
+            x2 = be = lo + g * (hi - lo)
+            slot = 1
+        f[slot] = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be),
+                                 e_speed * math.sin(be), r, trial, scratch, starts, ends, plans)  # fmt: skip
+        if f[slot] > value:
+            value, center = f[slot], be
+            plan[:] = trial
+    return value, center
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
+    scratch = np.empty(_PLAN)
+    starts = np.empty(_N_SLOW)
+    ends = np.empty(_N_SLOW)
+    buf = np.empty((_N_SLOW, _PLAN))
+    for i in range(lo_row, hi_row):
+        dx, dy = x[i, 4] - x[i, 0], x[i, 5] - x[i, 1]
+        if math.hypot(dx, dy) <= r:
+            times[i] = 0.0
+            plans[i, :] = 0.0
+            plans[i, 1] = math.atan2(dy, dx)
+            plans[i, 2] = 1.0
+            heading[i] = plans[i, 1]
+            continue
+        vx, vy = x[i, 2], x[i, 3]
+        if evader_speed > 0.0:
+            times[i], heading[i] = _value(
+                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, starts, ends, buf
+            )
+        else:
+            times[i] = _first_contact(vx, vy, dx, dy, w[i, 0], w[i, 1], r, plans[i], scratch,
+                                      starts, ends, buf)  # fmt: skip
+            heading[i] = math.atan2(w[i, 1], w[i, 0])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _support_rows(v, alpha, t, out, lo_row, hi_row):
+    for i in range(lo_row, hi_row):
+        a0, b, on_cap = _frame(alpha[i], v[i, 0], v[i, 1], 0.0, 0.0, 0.0, 0.0)[:3]
+        out[i] = _support(a0, b, on_cap, t[i])
+
+
+@njit(cache=True, error_model="numpy")
+def _thrust_at(plan, t):
+    """The plan's thrust direction (unit, world frame) at scaled time ``t`` from its start."""
+    regime, alpha, sign, th_t, th1, t1, c, cx = (
+        plan[0], plan[1], plan[2], plan[3], plan[4], plan[5], plan[6], plan[7],
+    )  # fmt: skip
+    if regime == 1.0 or t >= t1 + th1 - th_t:
+        ux, uy = 1.0, 0.0
+    elif t < t1:
+        ux, uy = cx - t, c
+    else:
+        th = th1 - (t - t1)
+        ux, uy = math.sin(th), -math.cos(th)
+    norm = math.hypot(ux, uy)
+    if norm == 0.0:
+        ux, uy, norm = 1.0, 0.0, 1.0
+    uy *= sign
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    return (ca * ux - sa * uy) / norm, (sa * ux + ca * uy) / norm
+
+
+@njit(cache=True, error_model="numpy")
+def _thrust_rows(plans, t, out):
+    for i in range(len(plans)):
+        out[i, 0], out[i, 1] = _thrust_at(plans[i], t[i])
+
+
+@dataclass(frozen=True)
+class StraightLinePlan:
+    """The earliest capture of a straight line, or the straight-line value, at a batch.
+
+    Attributes:
+        capture_time: seconds (``(N,)``, or a float for one state); 0 where the agents are
+            within the capture radius.
+        evader_heading: the evader's heading (rad): its best line for the value (``d*``
+            wherever the pursuer meets it first at the end of a tail chase), the given line's
+            for an intercept.
+        direction: the final line-of-sight angle ``d*`` (rad): the pursuer's thrust ends along
+            it, and it coasts at ``v̄P d*`` where it reached its cap.
+        regime: 1 (capture before the cap: full thrust along ``d*``, the paper's case 1),
+            2 (capture while sliding along the cap) or 3 (after the slide, coasting).
+        plan: ``(N, 9)`` the pursuer's open-loop plan (:func:`plan_thrust` reads it), in units
+            ``āP = v̄P = 1``.
+        params: the game it was computed for.
+    """
+
+    capture_time: float | FloatArray
+    evader_heading: float | FloatArray
+    direction: float | FloatArray
+    regime: int | npt.NDArray[np.int64]
+    plan: FloatArray
+    params: GameParams
+
+
+def _scaled(x: FloatArray, params: GameParams) -> tuple[FloatArray, float, float, float]:
+    """States in units ``āP = v̄P = 1`` (lengths ``v̄P²/āP``, times ``v̄P/āP``)."""
+    a, v = params.pursuer_max_accel, params.pursuer_max_speed
+    length = v * v / a
+    s = np.empty_like(x)
+    s[:, [0, 1, 4, 5]] = x[:, [0, 1, 4, 5]] / length
+    s[:, 2:4] = x[:, 2:4] / v
+    speed = np.hypot(s[:, 2], s[:, 3])
+    over = speed > 1.0
+    s[over, 2:4] /= speed[over, None]  # rounding above the cap counts as on it
+    return s, length, v / a, v
+
+
+def _run(x: FloatArray, w: FloatArray, params: GameParams, evader_speed: float, single: bool):
+    s, length, unit_time, v = _scaled(x, params)
+    n = len(s)
+    times = np.zeros(n)
+    plans = np.zeros((n, _PLAN))
+    heading = np.zeros(n)
+    run_rows(
+        _best_rows, n, s, np.ascontiguousarray(w / v), params.capture_radius / length,
+        evader_speed / v, times, plans, heading,
+    )  # fmt: skip
+    times *= unit_time
+    regime = plans[:, 0].astype(np.int64)
+    regime[regime == 0] = 1
+    if single:
+        return StraightLinePlan(
+            float(times[0]), float(heading[0]), float(plans[0, 1]), int(regime[0]), plans, params
+        )
+    return StraightLinePlan(times, heading, plans[:, 1].copy(), regime, plans, params)
+
+
+def straight_line_value(states: npt.ArrayLike, params: GameParams) -> StraightLinePlan:
+    """The straight-line value ``V_sl`` of the env's dynamics: the evader's best line, the
+    earliest capture of it and the pursuer's plan (see the module docstring).
+
+    Args:
+        states: (6,) or (N, 6) raw states ``(xP, yP, vPx, vPy, xE, yE)``, finite,
+            ``|vP| <= v̄P``.
+        params: the game (its capture radius counts).
+
+    Raises:
+        ValueError: non-finite states or a pursuer above its speed cap.
+    """
+    x, single = as_state_batch(states)
+    check_game_states(x, params)
+    return _run(x, np.zeros((len(x), 2)), params, params.evader_max_speed, single)
+
+
+def intercept(
+    states: npt.ArrayLike, evader_velocity: npt.ArrayLike, params: GameParams
+) -> StraightLinePlan:
+    """The earliest capture of the evader that keeps ``evader_velocity`` (``(2,)`` or
+    ``(N, 2)``, ``|w| <= v̄E``), with the pursuer's optimal plan for it.
+
+    Raises:
+        ValueError: bad states, a velocity of the wrong shape, non-finite or above ``v̄E``.
+    """
+    x, single = as_state_batch(states)
+    check_game_states(x, params)
+    w = np.asarray(evader_velocity, dtype=np.float64)
+    if w.shape == (2,):
+        w = np.broadcast_to(w, (len(x), 2))
+    if w.shape != (len(x), 2):
+        raise ValueError(f"evader_velocity must be (2,) or ({len(x)}, 2), got {w.shape}")
+    if not np.all(np.isfinite(w)):
+        raise ValueError("evader_velocity must be finite")
+    speed = np.hypot(w[:, 0], w[:, 1])
+    if np.any(speed > params.evader_max_speed * (1.0 + 1e-9)):
+        raise ValueError(
+            f"evader_velocity above v̄E = {params.evader_max_speed}: max {speed.max():.6g}"
+        )
+    return _run(x, np.array(w, dtype=np.float64), params, 0.0, single)
+
+
+def reachable_support(
+    velocity: npt.ArrayLike, direction: npt.ArrayLike, horizon: npt.ArrayLike, params: GameParams
+) -> FloatArray:
+    """The support function ``h(d, T) = max ∫_0^T d·v dt`` of the positions the capped pursuer
+    can reach from the origin in ``T`` seconds, starting at ``velocity`` (``(N, 2)``,
+    ``|v| <= v̄P``), in the direction ``(cos α, sin α)`` (``direction`` the angles ``α``) over
+    ``horizon`` (``T >= 0``), all broadcast to ``(N,)`` rows. ``xP·d + h`` bounds every position
+    reachable at ``T`` along ``d`` and is attained (the module docstring gives the maximiser).
+    """
+    v = np.atleast_2d(np.asarray(velocity, dtype=np.float64))
+    alpha = np.atleast_1d(np.asarray(direction, dtype=np.float64))
+    t = np.atleast_1d(np.asarray(horizon, dtype=np.float64))
+    n = max(len(v), len(alpha), len(t))
+    v = np.broadcast_to(v, (n, 2)) / params.pursuer_max_speed
+    alpha, t = np.broadcast_to(alpha, (n,)), np.broadcast_to(t, (n,))
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(alpha)) and np.all(np.isfinite(t))):
+        raise ValueError("velocity, direction and horizon must be finite")
+    if np.any(t < 0.0):
+        raise ValueError("horizon must be >= 0")
+    speed = np.hypot(v[:, 0], v[:, 1])
+    if np.any(speed > 1.0 + 1e-9):
+        raise ValueError(f"velocity above the cap v̄P = {params.pursuer_max_speed}")
+    v = np.where(speed[:, None] > 1.0, v / np.maximum(speed, 1.0)[:, None], v)
+    out = np.empty(n)
+    a, vmax = params.pursuer_max_accel, params.pursuer_max_speed
+    run_rows(
+        _support_rows, n, np.ascontiguousarray(v), np.ascontiguousarray(alpha),
+        np.ascontiguousarray(t * a / vmax), out,
+    )  # fmt: skip
+    return out * vmax * vmax / a
+
+
+def plan_thrust(plan: StraightLinePlan, elapsed: npt.ArrayLike) -> FloatArray:
+    """The plan's thrust (``(N, 2)``, norm ``āP``) after ``elapsed`` seconds (scalar or
+    ``(N,)``): along the free arc, tangential on the slide, along ``d*`` after it."""
+    plans = plan.plan
+    t = np.broadcast_to(np.asarray(elapsed, dtype=np.float64), (len(plans),))
+    p = plan.params
+    out = np.empty((len(plans), 2))
+    _thrust_rows(plans, np.ascontiguousarray(t * p.pursuer_max_accel / p.pursuer_max_speed), out)
+    return out * p.pursuer_max_accel
