@@ -479,13 +479,7 @@ class NashPursuer:
             change = np.hypot(*(observed - self._first).T)
             self._turned |= fresh & (change > self.turn_tolerance * p.evader_max_speed)
         known = np.isfinite(self._course[:, 0])
-        heading = np.zeros(len(batch))
-        if np.any(~known):
-            heading[~known] = np.atleast_1d(solve(batch[~known], self.plan_params).pursuer_heading)
-        if np.any(known):
-            w = limit_norm(self._course[known], p.evader_max_speed)
-            _, heading[known] = first_reach(batch[known], w, p)
-        thrust = _bang_coast_thrust(batch[:, 2:4], heading, p, self.dt)
+        thrust = self._line_thrust(batch, known, limit_norm(self._course[known], p.evader_max_speed))
         governed = np.flatnonzero(self._turned & known) if governor else ()
         if len(governed):
             thrust[governed] = self._govern(batch[governed], thrust[governed], governed)
@@ -496,6 +490,18 @@ class NashPursuer:
                 thrust[sure] = guaranteed_thrust(batch[sure], p, deadline[sure])
         self._tracker.commanded(thrust)
         return _out(thrust, single)
+
+    def _line_thrust(
+        self, batch: FloatArray, known: npt.NDArray[np.bool_], course: FloatArray
+    ) -> FloatArray:
+        """The thrust of the plan: the paper's ``theta_P*`` where no course is known yet, else
+        the bang-coast interception of the line ``course`` (the rows of ``known``)."""
+        heading = np.zeros(len(batch))
+        if np.any(~known):
+            heading[~known] = np.atleast_1d(solve(batch[~known], self.plan_params).pursuer_heading)
+        if np.any(known):
+            _, heading[known] = first_reach(batch[known], course, self.params)
+        return _bang_coast_thrust(batch[:, 2:4], heading, self.params, self.dt)
 
     def _govern(self, x: FloatArray, thrust: FloatArray, rows: npt.NDArray[np.intp]) -> FloatArray:
         """Where the closing speed exceeds :func:`approach_speed_limit`, the thrust that steers

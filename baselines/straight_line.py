@@ -231,23 +231,58 @@ def _tau(alpha, vx, vy, dx, dy, wx, wy, r, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch):
+def _scan_exact(i, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, fs, scratch):
+    """``τ`` and the stationarity residual of the scan's direction ``i``, exactly."""
+    al = scan[i, 0]
+    if evader_speed > 0.0:
+        wx, wy = evader_speed * math.cos(al), evader_speed * math.sin(al)
+    scan[i, 1], fs[i] = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)
+
+
+@njit(cache=True, error_model="numpy")
+def _upper(alpha, vx, vy, dx, dy, wx, wy, r):
+    """``τ(d)`` where the third branch holds (``(τ, True)``), else the bound ``τ(d) < t2``
+    (``(t2, False)``): one free arc, no nested root."""
+    a0, b, on_cap, dd, e = _frame(alpha, vx, vy, dx, dy, wx, wy)
+    t2, x2 = _path(0.0, a0, b, on_cap)[:2]
+    t3 = (dd + t2 - x2 - r) / (1.0 - e)
+    return (t3, True) if t3 >= t2 else (t2, False)
+
+
+@njit(cache=True, error_model="numpy")
+def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
     """``max_d τ(d)`` (the line ``w``, or with ``evader_speed > 0`` the evader's best line
-    ``w = evader_speed · d``) and its plan. Returns ``τ``."""
+    ``w = evader_speed · d``) and its plan. Returns ``τ``.
+
+    The scan bounds ``τ`` in every direction from the long path alone (:func:`_upper`) and
+    computes it exactly only where the bound beats the best so far, and next to the best.
+    ``scan`` (``(_N_SCAN, 3)``) receives the directions, ``τ`` (NaN where only bounded) and the
+    bounds."""
     step = 2.0 * math.pi / _N_SCAN
     base = math.atan2(dy, dx)
-    best = -1.0
-    i_best = 0
-    fs = np.empty(_N_SCAN)
+    fs = np.full(_N_SCAN, np.nan)
     for i in range(_N_SCAN):
         al = base + i * step
         if evader_speed > 0.0:
             wx, wy = evader_speed * math.cos(al), evader_speed * math.sin(al)
-        t, f = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)
-        fs[i] = f
-        if t > best:
-            best, i_best = t, i
+        ub, exact = _upper(al, vx, vy, dx, dy, wx, wy, r)
+        scan[i, 0], scan[i, 1], scan[i, 2] = al, np.nan, ub
+    best = -1.0
+    i_best = 0
+    while True:
+        i_next, top = -1, best
+        for i in range(_N_SCAN):
+            if np.isnan(scan[i, 1]) and scan[i, 2] > top:
+                i_next, top = i, scan[i, 2]
+        if i_next < 0:
+            break
+        _scan_exact(i_next, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, fs, scratch)
+        if scan[i_next, 1] > best:
+            best, i_best = scan[i_next, 1], i_next
             plan[:] = scratch
+    for i in ((i_best - 1) % _N_SCAN, (i_best + 1) % _N_SCAN):
+        if np.isnan(fs[i]):
+            _scan_exact(i, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, fs, scratch)
     # dτ/dα has the sign of -F: bracket the maximum next to the best scan point.
     if fs[i_best] < 0.0:
         lo, hi, f_lo = base + i_best * step, base + (i_best + 1) * step, fs[i_best]
@@ -343,8 +378,28 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, starts, ends, plans
     checked against every direction (the least gap at the chain's end, refined by golden
     section), each direction that still separates there extending the chain to its ``τ``
     (which converges on the local maximum of ``τ`` that ends the chain)."""
-    best = _best(vx, vy, dx, dy, wx, wy, r, 0.0, plan, scratch)
+    scan = np.empty((_N_SCAN + 1, 3))
+    best = _best(vx, vy, dx, dy, wx, wy, r, 0.0, plan, scratch, scan)
     if math.cos(plan[1]) * dx + math.sin(plan[1]) * dy > r:
+        return best
+    # A certificate from the scan: its intervals chained from 0 up to max τ (the maximiser's
+    # own included) prove that no capture comes sooner.
+    scan[_N_SCAN, 0], scan[_N_SCAN, 1], scan[_N_SCAN, 2] = plan[1], best, best
+    level = 0.0
+    moved = True
+    while moved and level < best:
+        moved = False
+        for j in range(_N_SCAN + 1):
+            if scan[j, 2] <= level:
+                continue
+            a0, b, on_cap, dd, e = _frame(scan[j, 0], vx, vy, dx, dy, wx, wy)
+            if _first_root(a0, b, on_cap, dd, e, r) >= level:
+                continue
+            if np.isnan(scan[j, 1]):
+                scan[j, 1] = _tau(scan[j, 0], vx, vy, dx, dy, wx, wy, r, scratch)[0]
+            if scan[j, 1] > level:
+                level, moved = scan[j, 1], True
+    if level >= best:
         return best
     m = len(starts)
     base = math.atan2(dy, dx)
@@ -407,7 +462,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, starts, ends, plans):
     """``V_sl``: ``max_d τ(d)`` with ``w = v̄E d`` where its maximiser separates the agents at
     the start; elsewhere the best of the first contacts over :data:`_N_HEADINGS` evader
     headings, refined by golden section next to the best."""
-    best = _best(vx, vy, dx, dy, 0.0, 0.0, r, e_speed, plan, scratch)
+    best = _best(vx, vy, dx, dy, 0.0, 0.0, r, e_speed, plan, scratch, np.empty((_N_SCAN, 3)))
     heading = plan[1]
     if math.cos(heading) * dx + math.sin(heading) * dy > r:
         return best, heading

@@ -16,6 +16,8 @@ name                  pursuer                          evader
 ``"pure_evasion"``    --                               ``PureEvasion``
 ``"side_step"``       --                               ``SideStepEvader``
 ``"guidance"``        ``InterceptGuidance``            --
+``"intercept"``       ``LineInterceptPursuer``         ``StraightLineEvader``
+``"straight_line_open_loop"``  ``StraightLinePursuerOpenLoop``  ``StraightLineEvaderOpenLoop``
 ``"nash_paper"``      ``PaperNashPursuer``             ``NashEvader``
 ``"nash_governed"``   ``GovernedNashPursuer``          --
 ``"hji"``             ``HJIPursuer``                   ``HJIEvader``
@@ -398,5 +400,15 @@ register_opponent("pure_pursuit", "baselines.policies:PurePursuit", None)
 register_opponent("pure_evasion", None, "baselines.policies:PureEvasion")
 register_opponent("side_step", None, "baselines.policies:SideStepEvader")
 register_opponent("guidance", "baselines.guidance:InterceptGuidance", None)
+register_opponent(
+    "intercept",
+    "baselines.line_policies:LineInterceptPursuer",
+    "baselines.line_policies:StraightLineEvader",
+)
+register_opponent(
+    "straight_line_open_loop",
+    "baselines.line_policies:StraightLinePursuerOpenLoop",
+    "baselines.line_policies:StraightLineEvaderOpenLoop",
+)
 register_opponent("hji", "baselines.hji:HJIPursuer", "baselines.hji:HJIEvader")
 register_opponent("expert", "baselines.experts:ExpertPursuer", "baselines.experts:ExpertEvader")
