@@ -38,8 +38,8 @@ capture set.
 
 **How it relates to V.** Conditions 1-3 are the case-1 equation of the paper with the radius,
 ``|xE - xP - vP t| + v̄E t = āP t²/2 + r``, plus condition 2, so ``guaranteed_capture_time >=``
-the radius-aware straight-line value ``V_r`` (:func:`baselines.nash.solve`): a straight-line
-evader is one of the evaders the bound covers. Where both exist they are mostly equal (to 1e-13
+the straight-line value ``V_r`` (:func:`baselines.straight_line.straight_line_value`): a
+straight-line evader is one of the evaders the bound covers. Where both exist they are mostly equal (to 1e-13
 on 99% of 300 random states of Scenario II's bounds at radius 0.2, up to 31% apart elsewhere):
 there the feedback value is known exactly, ``V_r``, with no grid (``docs/closed_loop.md``).
 """
@@ -51,8 +51,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from baselines.nash import solve
 from baselines.numerics import quartic_roots_batch
+from baselines.straight_line import straight_line_value
 from pe_env.params import GameParams
 from pe_env.policy import as_state_batch
 
@@ -235,14 +235,12 @@ def feedback_value_bounds(
 ) -> tuple[float | FloatArray, float | FloatArray]:
     """Bounds on the value of the game with feedback on both sides, proved, with no grid.
 
-    * **Lower:** where the pursuer cannot reach its cap before the radius-aware straight-line
-      value ``V_r`` (``|vP| + āP V_r <= v̄P``), ``V_r`` itself (:func:`baselines.nash.solve`
-      with ``params``' radius): the pursuer's region is then the disk of the paper's case 1,
-      and the evader holding the best line is not captured before ``V_r`` by any pursuer,
-      whatever it observes (as accurate as the solver's search, which the tests hold to the
-      brute force of the definition to 1e-5 relative). Elsewhere
-      :func:`straight_line_lower_bound` (``V_r`` is not a bound there: a pursuer turning along
-      its cap does better than the bang-coast region it is computed from).
+    * **Lower:** the straight-line value ``V_r``
+      (:func:`baselines.straight_line.straight_line_value` at ``params``' radius): the evader
+      holding its best line is not captured before ``V_r`` by any pursuer, whatever it observes
+      (as accurate as the solver, which the tests hold to an independent convex program within
+      its convergence, ~1e-5 relative, and to :func:`straight_line_lower_bound`, a coarser
+      bound proved without it).
     * **Upper:** :func:`guaranteed_capture_time`: its pursuer captures every evader by then
       (it never reaches its cap).
 
@@ -256,7 +254,7 @@ def feedback_value_bounds(
         states: (6,) or (N, 6) raw states, finite.
         params: the game.
         straight_line: ``V_r`` of the states where the caller has it already
-            (``solve(states, params).capture_time``).
+            (``straight_line_value(states, params).capture_time``).
 
     Returns:
         ``(lower, upper)`` in seconds, floats for a (6,) state or (N,) arrays; ``upper`` is
@@ -265,13 +263,9 @@ def feedback_value_bounds(
     """
     x, single = _batch(states)
     if straight_line is None:
-        straight_line = solve(x, params).capture_time
+        straight_line = straight_line_value(x, params).capture_time
     lower = np.array(np.atleast_1d(straight_line), dtype=np.float64)
     upper = np.atleast_1d(guaranteed_capture_time(x, params))
-    speed = np.hypot(x[:, 2], x[:, 3])
-    capped = speed + params.pursuer_max_accel * lower > params.pursuer_max_speed
-    if np.any(capped):
-        lower[capped] = straight_line_lower_bound(x[capped], params)
     if single:
         return float(lower[0]), float(upper[0])
     return lower, upper

@@ -19,6 +19,7 @@ tracking, end-game guarantee and governor it keeps).
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -46,10 +47,17 @@ class LineInterceptPursuer(NashPursuer):
 
     Everything else is :class:`baselines.policies.NashPursuer`'s (the arguments too): the
     velocity estimate from :class:`pe_env.policy.EvaderTracker`, the proved end game where
-    :func:`baselines.guarantee.guaranteed_capture_time` is finite, the optional governor. Against
-    an evader that keeps one line it captures at that line's exact intercept time (up to the
-    control period); bang-coast (``"nash"``) is later wherever the pursuer reaches its cap.
+    :func:`baselines.guarantee.guaranteed_capture_time` is finite, the optional governor; but the
+    end game is flown only once the evader has turned (``guarantee="after_turn"``, the default
+    here: the zero-effort-miss law is slower than the interception against a line, by up to 7%
+    at Scenario II's bounds). Against an evader that keeps one line it captures at that line's
+    exact intercept time (up to the control period); bang-coast (``"nash"``) is later wherever
+    the pursuer reaches its cap.
     """
+
+    def __init__(self, params: GameParams, dt: float | None = None, **kwargs: Any) -> None:
+        kwargs.setdefault("guarantee", "after_turn")
+        super().__init__(params, dt, **kwargs)
 
     def _line_thrust(
         self, batch: FloatArray, known: npt.NDArray[np.bool_], course: FloatArray

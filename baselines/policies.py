@@ -389,7 +389,9 @@ class NashPursuer:
         guarantee: wherever :func:`baselines.guarantee.guaranteed_capture_time` is finite,
             fly :func:`baselines.guarantee.guaranteed_thrust` instead (capture by that time
             against every evader; see "Guaranteed end game" above). ``False`` leaves it out
-            (the plan and the interception only).
+            (the plan and the interception only); ``"after_turn"`` flies it only once the evader
+            has left its first observed course (``turn_tolerance``), so that an evader on one
+            line meets the interception alone.
     """
 
     role = "pursuer"
@@ -403,7 +405,7 @@ class NashPursuer:
         turn_tolerance: float = 0.01,
         braking: float = 0.5,
         radius_aware: bool = False,
-        guarantee: bool = True,
+        guarantee: bool | str = True,
     ) -> None:
         if not (math.isfinite(smoothing) and smoothing >= 0.0):
             raise ValueError(f"smoothing must be a finite number of seconds >= 0, got {smoothing}")
@@ -423,7 +425,9 @@ class NashPursuer:
         if not (0.0 < braking <= 1.0):
             raise ValueError(f"braking must be a share of the thrust in (0, 1], got {braking}")
         self.braking = float(braking)
-        self.guarantee = bool(guarantee)
+        if guarantee not in (True, False, "after_turn"):
+            raise ValueError(f"guarantee must be True, False or 'after_turn', got {guarantee!r}")
+        self.guarantee = guarantee
         self._tracker = EvaderTracker(params, self.dt)
         self._course: FloatArray | None = None
         self._latest: FloatArray | None = None
@@ -473,7 +477,7 @@ class NashPursuer:
         self._course[first] = observed[first]
         upd = fresh & ~first
         self._course[upd] += gain * (observed[upd] - self._course[upd])
-        if governor:  # its memory: the first and the latest observed velocity, a turn
+        if governor or self.guarantee == "after_turn":  # the first and latest velocity, a turn
             self._first[first] = observed[first]
             self._latest[fresh] = observed[fresh]
             change = np.hypot(*(observed - self._first).T)
@@ -485,7 +489,10 @@ class NashPursuer:
             thrust[governed] = self._govern(batch[governed], thrust[governed], governed)
         if self.guarantee:
             deadline = np.atleast_1d(guaranteed_capture_time(batch, p))
-            sure = np.flatnonzero(np.isfinite(deadline) & (deadline > 0.0))
+            sure = np.isfinite(deadline) & (deadline > 0.0)
+            if self.guarantee == "after_turn":
+                sure &= self._turned
+            sure = np.flatnonzero(sure)
             if len(sure):
                 thrust[sure] = guaranteed_thrust(batch[sure], p, deadline[sure])
         self._tracker.commanded(thrust)

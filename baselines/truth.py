@@ -2,12 +2,12 @@
 
 ``game_value(states, params)`` answers "what is the capture time from here?" at two levels:
 
-* **straight line** (the paper's notion): ``V_r``, the radius-aware value against an evader
-  committed to one straight line (:func:`baselines.nash.solve` at the game's capture radius).
-  The solver bounds the pursuer's region by bang-coast trajectories; where the pursuer can reach
-  its cap before ``V_r`` (``|vP| + āP V_r > v̄P``), a pursuer that turns on its cap does better,
-  so there ``V_r`` is an upper bound of the environment's straight-line value
-  (``straight_line_is_bound``; by ~1% at Scenario II, ``docs/solver.md``).
+* **straight line** (the paper's notion, for the environment's dynamics): ``V_r``, the value
+  against an evader committed to one straight line at the game's capture radius
+  (:func:`baselines.straight_line.straight_line_value`: the pursuer may keep thrusting on its
+  cap and turn). The paper's own solution (:func:`baselines.nash.solve`, bang-coast pursuers)
+  is ``paper``: equal where the pursuer cannot reach its cap first, later elsewhere (by 1.3% at
+  Scenario II, ``docs/straight_line.md``).
 * **feedback** (the game both players actually play): ``W``, as a bracket ``[lower, upper]`` and
   a best estimate ``value``:
 
@@ -35,6 +35,7 @@ import numpy.typing as npt
 
 from baselines import guarantee, hji
 from baselines.nash import solve
+from baselines.straight_line import straight_line_value
 from pe_env.params import GameParams
 from pe_env.policy import as_state_batch, check_game_states
 
@@ -52,9 +53,10 @@ class GameValue:
     """Ground truth at a state or a batch (scalars for a (6,) state, else ``(N,)`` arrays).
 
     Attributes:
-        straight_line: ``V_r`` (seconds): the straight-line value at the game's capture radius.
-        straight_line_is_bound: where the pursuer can reach its cap before ``V_r``: there
-            ``V_r`` is an upper bound of the straight-line value in the environment.
+        straight_line: ``V_r`` (seconds): the exact straight-line value at the game's capture
+            radius.
+        paper: the paper's straight-line value (bang-coast pursuers) at the game's radius,
+            ``>= straight_line``.
         lower, upper: the feedback value's bracket (seconds; ``upper`` may be ``inf``).
         value: the feedback value's best estimate: exact where proved, the grid's midpoint where
             a grid serves, NaN where only the bounds are known.
@@ -64,7 +66,7 @@ class GameValue:
     """
 
     straight_line: float | FloatArray
-    straight_line_is_bound: bool | BoolArray
+    paper: float | FloatArray
     lower: float | FloatArray
     upper: float | FloatArray
     value: float | FloatArray
@@ -91,9 +93,9 @@ def game_value(states: npt.ArrayLike, params: GameParams) -> GameValue:
         ValueError: non-finite states or a pursuer above its speed cap.
     """
     x, single = as_state_batch(states)
-    speed = check_game_states(x, params)
-    v_r = np.atleast_1d(np.asarray(solve(x, params).capture_time, dtype=np.float64))
-    capped = speed + params.pursuer_max_accel * v_r > params.pursuer_max_speed
+    check_game_states(x, params)
+    v_r = np.atleast_1d(np.asarray(straight_line_value(x, params).capture_time, dtype=np.float64))
+    paper = np.atleast_1d(np.asarray(solve(x, params).capture_time, dtype=np.float64))
     lo, up = guarantee.feedback_value_bounds(x, params, v_r)
     lo, up = np.atleast_1d(lo).astype(np.float64), np.atleast_1d(up).astype(np.float64)
     n = len(x)
@@ -119,7 +121,7 @@ def game_value(states: npt.ArrayLike, params: GameParams) -> GameValue:
     proved = source != "grid"
     if single:
         return GameValue(
-            float(v_r[0]), bool(capped[0]), float(lower[0]), float(upper[0]), float(value[0]),
+            float(v_r[0]), float(paper[0]), float(lower[0]), float(upper[0]), float(value[0]),
             str(source[0]), bool(proved[0]),
         )  # fmt: skip
-    return GameValue(v_r, capped, lower, upper, value, source, proved)
+    return GameValue(v_r, paper, lower, upper, value, source, proved)

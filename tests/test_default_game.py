@@ -70,20 +70,22 @@ def test_v1_envs_default_to_the_well_posed_game_and_v0_keeps_its_radius():
 
 def test_game_value_known_answers():
     """Scenario I's state at radius 0.2 is in the capture guarantee's set with T = V_r: the
-    feedback value is exact, 2.2443 s; Scenario II's at 0.2 lies in the shipped grid's bracket
-    5.228-5.279 s, above the proved lower bound and with V_r flagged as a bound (the cap binds)."""
+    feedback value is exact, 2.2443 s (the paper's solution agrees: the cap is out of reach);
+    Scenario II's at 0.2 lies in the shipped grid's bracket 5.228-5.279 s, above the exact
+    straight-line value 5.2026 s, itself below the paper's 5.2734 (the cap binds)."""
     sc1 = SCENARIOS["I"]
     g1 = game_value(sc1.initial_state, sc1.params.replace(capture_radius=0.2))
     assert g1.source == "exact" and g1.proved
     assert g1.lower == g1.upper == g1.value == pytest.approx(2.2443, abs=5e-5)
     assert g1.straight_line == pytest.approx(g1.value, rel=1e-9)
-    assert not g1.straight_line_is_bound
+    assert g1.paper == pytest.approx(g1.straight_line, rel=1e-9)
     sc2 = SCENARIOS["II"]
     g2 = game_value(sc2.initial_state, GameParams())
     assert g2.source == "grid" and not g2.proved
     assert 5.2280 <= g2.lower < g2.value < g2.upper <= 5.2790
-    assert g2.straight_line == pytest.approx(5.2734, abs=1e-4)
-    assert g2.straight_line_is_bound
+    assert g2.straight_line == pytest.approx(5.2026, abs=1e-4)
+    assert g2.paper == pytest.approx(5.2734, abs=1e-4)
+    assert g2.straight_line < g2.lower  # W >= V_r: the grid agrees
 
 
 def test_game_value_falls_back_to_the_proved_bounds_without_a_grid():

@@ -240,3 +240,49 @@ def test_bad_input_is_refused():
         straight_line_value(np.array([0.0, 0.0, 3.0, 0.0, 1.0, 1.0]), p)  # above the cap
     with pytest.raises(ValueError, match="horizon"):
         reachable_support([[0.0, 0.0]], 0.0, -1.0, p)
+
+
+def test_above_the_coarser_bound_proved_without_the_solver():
+    """:func:`baselines.guarantee.straight_line_lower_bound` relaxes the reachable set to an
+    outer bound of its support function and sphere-traces 96 lines: a lower bound of ``V_r``
+    proved with no part of this solver."""
+    from baselines.guarantee import straight_line_lower_bound
+
+    p = GameParams()
+    rng = np.random.default_rng(11)
+    x = np.stack([_state(rng, p, near=i % 2 == 0) for i in range(40)])
+    exact = straight_line_value(x, p).capture_time
+    bound = straight_line_lower_bound(x, p)
+    assert np.all(bound <= exact * (1.0 + 1e-9))
+    assert np.median(bound / exact) > 0.9  # the bound is not vacuous
+
+
+def test_the_feedback_grid_is_above_the_straight_line_value():
+    """``W >= V_r`` (the evader may commit to its best line): the shipped default grid's upper
+    reading is at least the exact straight-line value less the grid's own error indicator, its
+    bracket width (measured: at most 0.006 s below, 10 s from capture), wherever the value is
+    continuous. At a fold (the evader's best line grazes a flyby: turned by 1e-3 rad the other
+    way it is met at once) the grid blurs the jump and reads lower, by 0.4 s on one of these
+    states; :func:`baselines.truth.game_value` clips the grid to ``V_r`` there."""
+    from baselines.hji import feedback_value, grid_for, grid_range
+    from pe_env import core
+
+    p = GameParams()
+    grid = grid_for(p)
+    rng = np.random.default_rng(12)
+    x = core.sample_initial_states(rng, p, 300)
+    x = x[np.hypot(x[:, 4] - x[:, 0], x[:, 5] - x[:, 1]) <= grid_range(grid, p)]
+    assert len(x) > 100
+    fv = feedback_value(x, p, grid)
+    sol = straight_line_value(x, p)
+    exact = sol.capture_time
+    turned = [
+        intercept(x, p.evader_max_speed * np.stack([np.cos(h), np.sin(h)], 1), p).capture_time
+        for h in (sol.evader_heading - 1e-3, sol.evader_heading + 1e-3)
+    ]
+    fold = np.minimum(*turned) < exact - 0.1
+    assert fold.sum() < 0.1 * len(x)
+    smooth = ~fold
+    lower, upper = np.atleast_1d(fv.lower)[smooth], np.atleast_1d(fv.upper)[smooth]
+    assert np.all(upper + (upper - lower) >= exact[smooth])
+    assert np.mean(upper >= exact[smooth]) > 0.95
