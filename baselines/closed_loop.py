@@ -7,6 +7,7 @@ Usage::
     python -m baselines.closed_loop --only suite --pursuers nash nash_paper
     python -m baselines.closed_loop --only side-step --capture-radius 0.1 --max-time 40
     python -m baselines.closed_loop --figure docs/figures/side_step.png
+    python -m baselines.closed_loop --only lines --pursuers intercept nash nash_open_loop guidance
 
 * ``nash-vs-nash``: from the states of :func:`study_states` (half under Scenario I's bounds,
   half under Scenario II's), open-loop Nash vs open-loop Nash (``T - V(x0)``, should be within
@@ -16,6 +17,10 @@ Usage::
   :func:`evader_suite`, from Scenarios I and II and the random set.
 * ``side-step``: each pursuer against the side-step evader from the same states, with the
   lowest margin of :func:`baselines.guarantee.evasion_margin` along the way.
+* ``lines``: each pursuer against evaders committed to 16 straight lines about the line of
+  sight, as a ratio to each line's exact earliest capture
+  (:func:`baselines.straight_line.intercept`), and the exact open-loop pair
+  (``straight_line_open_loop`` both sides) against the straight-line value.
 
 Every experiment is one :func:`pe_env.rollout.batch_rollout` per (pursuer, evader kind), all the
 states of the experiment in one batch.
@@ -44,6 +49,7 @@ __all__ = [
     "RADIUS_AWARE_NASH",
     "SUITE",
     "evader_suite",
+    "line_capture_ratios",
     "main",
     "save_side_step_figure",
     "side_step_games",
@@ -183,6 +189,57 @@ def suite_capture_times(
         )
         out[kind] = episodes.capture_time.reshape(copies, len(batch))
     return out
+
+
+def line_capture_ratios(
+    pursuer: str | Policy,
+    states: npt.ArrayLike,
+    params: GameParams,
+    dt: float = 0.01,
+    max_time: float = 30.0,
+) -> FloatArray:
+    """Capture time of ``pursuer`` against full-speed evaders on :data:`_STRAIGHT_HEADINGS`
+    lines about the line of sight, over each line's exact earliest capture: ``(16, N)``."""
+    from baselines.straight_line import intercept
+
+    batch = np.atleast_2d(np.asarray(states, dtype=np.float64))
+    k = _STRAIGHT_HEADINGS
+    los = np.arctan2(batch[:, 5] - batch[:, 1], batch[:, 4] - batch[:, 0])
+    heading = np.concatenate([los + 2.0 * np.pi * j / k for j in range(k)])
+    tiled = np.tile(batch, (k, 1))
+    w = params.evader_max_speed * np.stack([np.cos(heading), np.sin(heading)], axis=1)
+    exact = np.atleast_1d(intercept(tiled, w, params).capture_time)
+    evader = ScheduledEvader(params, dt, np.zeros((len(tiled), 0)), heading[:, None])
+    episodes = batch_rollout(params, pursuer, evader, tiled, dt=dt, max_time=max_time)
+    return (episodes.capture_time / exact).reshape(k, len(batch))
+
+
+def _lines_table(
+    cases: Sequence[tuple[str, GameParams, FloatArray]],
+    pursuers: Sequence[str],
+    dt: float,
+    max_time: float,
+) -> None:
+    from baselines.straight_line import straight_line_value
+
+    print(
+        f"T / T_line against 16 committed straight lines (T_line: the exact earliest capture, "
+        f"baselines.straight_line.intercept); max (median); dt {dt:g}, max_time {max_time:g} s"
+    )
+    print("| states | " + " | ".join(pursuers) + " | open-loop pair T / V_r |")
+    print("|---|" + "---|" * (len(pursuers) + 1))
+    for label, params, states in cases:
+        cells = []
+        for pursuer in pursuers:
+            ratio = line_capture_ratios(pursuer, states, params, dt, max_time)
+            cells.append(f"{_fmt(ratio.max())} ({_fmt(float(np.median(ratio)))})")
+        pair = batch_rollout(
+            params, "straight_line_open_loop", "straight_line_open_loop", states, dt=dt,
+            max_time=max_time,
+        )  # fmt: skip
+        value = np.atleast_1d(straight_line_value(states, params).capture_time)
+        cells.append(_fmt(float(np.max(pair.capture_time / value))))
+        print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
 
 
 def _fmt(x: float) -> str:
@@ -384,7 +441,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m baselines.closed_loop", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("--only", choices=["nash-vs-nash", "suite", "side-step"], default=None)
+    parser.add_argument(
+        "--only", choices=["nash-vs-nash", "suite", "side-step", "lines"], default=None
+    )
     parser.add_argument("--states", type=int, default=100, help="random states (nash-vs-nash)")
     parser.add_argument("--suite-states", type=int, default=8, help="random states (suite)")
     parser.add_argument("--seed", type=int, default=0)
@@ -410,7 +469,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     r = args.capture_radius
     if args.only in (None, "nash-vs-nash"):
         _nash_vs_nash(args.states, args.seed, r, args.dt, args.max_time)
-    if args.only in (None, "suite", "side-step"):
+    if args.only in (None, "suite", "side-step", "lines"):
         cases = [
             (
                 f"Scenario {s}",
@@ -438,6 +497,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             _suite_table(cases, args.pursuers, args.dt, args.max_time, args.radius_aware_nash)
         if args.only in (None, "side-step"):
             _side_step_table(cases, args.pursuers, args.dt, args.max_time)
+        if args.only == "lines":
+            _lines_table(cases, args.pursuers, args.dt, args.max_time)
     return 0
 
 

@@ -39,9 +39,10 @@ capture set.
 **How it relates to V.** Conditions 1-3 are the case-1 equation of the paper with the radius,
 ``|xE - xP - vP t| + v̄E t = āP t²/2 + r``, plus condition 2, so ``guaranteed_capture_time >=``
 the straight-line value ``V_r`` (:func:`baselines.straight_line.straight_line_value`): a
-straight-line evader is one of the evaders the bound covers. Where both exist they are mostly equal (to 1e-13
-on 99% of 300 random states of Scenario II's bounds at radius 0.2, up to 31% apart elsewhere):
-there the feedback value is known exactly, ``V_r``, with no grid (``docs/closed_loop.md``).
+straight-line evader is one of the evaders the bound covers. Where both exist they are mostly
+equal (to 1e-13 on 99% of 300 random states of Scenario II's bounds at radius 0.2, up to 31%
+apart elsewhere): there the feedback value is known exactly, ``V_r``, with no grid
+(``docs/closed_loop.md``).
 """
 
 from __future__ import annotations

@@ -1,11 +1,12 @@
 """Policies of the exact straight-line game (:mod:`baselines.straight_line`).
 
-=============================  ====================================  ===================================
-name                           pursuer                               evader
-=============================  ====================================  ===================================
-``"intercept"``                :class:`LineInterceptPursuer`         :class:`StraightLineEvader`
-``"straight_line_open_loop"``  :class:`StraightLinePursuerOpenLoop`  :class:`StraightLineEvaderOpenLoop`
-=============================  ====================================  ===================================
+=============================  ==================================================================
+name                           pursuer / evader
+=============================  ==================================================================
+``"intercept"``                :class:`LineInterceptPursuer` / :class:`StraightLineEvader`
+``"straight_line_open_loop"``  :class:`StraightLinePursuerOpenLoop` /
+                               :class:`StraightLineEvaderOpenLoop`
+=============================  ==================================================================
 
 The open-loop pair is the straight-line game's solution from the initial state: the evader runs
 its best line, the pursuer flies the plan that meets it first (a free arc on the linear tangent

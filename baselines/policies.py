@@ -483,7 +483,9 @@ class NashPursuer:
             change = np.hypot(*(observed - self._first).T)
             self._turned |= fresh & (change > self.turn_tolerance * p.evader_max_speed)
         known = np.isfinite(self._course[:, 0])
-        thrust = self._line_thrust(batch, known, limit_norm(self._course[known], p.evader_max_speed))
+        thrust = self._line_thrust(
+            batch, known, limit_norm(self._course[known], p.evader_max_speed)
+        )
         governed = np.flatnonzero(self._turned & known) if governor else ()
         if len(governed):
             thrust[governed] = self._govern(batch[governed], thrust[governed], governed)

@@ -50,7 +50,13 @@ from baselines.numerics import run_rows
 from pe_env.params import GameParams
 from pe_env.policy import as_state_batch, check_game_states
 
-__all__ = ["StraightLinePlan", "intercept", "plan_thrust", "reachable_support", "straight_line_value"]
+__all__ = [
+    "StraightLinePlan",
+    "intercept",
+    "plan_thrust",
+    "reachable_support",
+    "straight_line_value",
+]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -174,7 +180,7 @@ def _path(th_t, a0, b, on_cap):
     duration and ``(X, Y)`` its displacement in the frame of ``d`` (``b >= 0``)."""
     cos_t = math.cos(th_t)
     th1 = _entry(th_t, a0, b, on_cap)
-    g, k, cx, s1, t1, q = _arc(th1, cos_t, a0, b)
+    _g, k, cx, s1, t1, q = _arc(th1, cos_t, a0, b)
     r0 = cos_t - a0
     rho1 = max(cos_t - math.cos(th1), 0.0)
     ash = math.asinh(q)
@@ -218,7 +224,7 @@ def _tau(alpha, vx, vy, dx, dy, wx, wy, r, out):
         f_lo = (1.0 - e) * (t2 - t3)
         f_hi = phi_h
         th = _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, r - dd, e, False)
-        tt, xx, yy, th1, t1, c, cx = _path(th, a0, b, on_cap)
+        tt, _xx, yy, th1, t1, c, cx = _path(th, a0, b, on_cap)
         out[0], out[3], out[4], out[5], out[6], out[7], out[8] = 2.0, th, th1, t1, c, cx, tt
         return tt, sign * yy - dp - ep * tt
     # Branch 1: full thrust along d; the larger root of T²/2 + (a0 - e) T + r - d·Δ.
@@ -265,7 +271,7 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
         al = base + i * step
         if evader_speed > 0.0:
             wx, wy = evader_speed * math.cos(al), evader_speed * math.sin(al)
-        ub, exact = _upper(al, vx, vy, dx, dy, wx, wy, r)
+        ub, _exact = _upper(al, vx, vy, dx, dy, wx, wy, r)
         scan[i, 0], scan[i, 1], scan[i, 2] = al, np.nan, ub
     best = -1.0
     i_best = 0
@@ -468,8 +474,8 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, starts, ends, plans):
         return best, heading
     # The bound max_d τ(d) is the value if its own line is met no sooner.
     trial = np.empty(_PLAN)
-    value = _first_contact(vx, vy, dx, dy, e_speed * math.cos(heading),
-                           e_speed * math.sin(heading), r, trial, scratch, starts, ends, plans)  # fmt: skip
+    wx, wy = e_speed * math.cos(heading), e_speed * math.sin(heading)
+    value = _first_contact(vx, vy, dx, dy, wx, wy, r, trial, scratch, starts, ends, plans)
     if value >= best * (1.0 - 1e-12):
         return best, heading
     plan[:] = trial
@@ -501,8 +507,8 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, starts, ends, plans):
             lo, x1, f[0] = x1, x2, f[1]
             x2 = be = lo + g * (hi - lo)
             slot = 1
-        f[slot] = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be),
-                                 e_speed * math.sin(be), r, trial, scratch, starts, ends, plans)  # fmt: skip
+        wx, wy = e_speed * math.cos(be), e_speed * math.sin(be)
+        f[slot] = _first_contact(vx, vy, dx, dy, wx, wy, r, trial, scratch, starts, ends, plans)
         if f[slot] > value:
             value, center = f[slot], be
             plan[:] = trial

@@ -6,8 +6,10 @@ Usage::
     python -m baselines.table1 --markdown            # the same, as a markdown table
     python -m baselines.table1 --figures docs/figures  # saves fig2/fig3/fig4 PNGs
 
-For each scenario the table gives the value ``V(x0)`` (point capture) from
-:func:`baselines.nash.solve` and the
+For each scenario the table gives the paper's value ``V(x0)`` (point capture) from
+:func:`baselines.nash.solve`, the exact straight-line value of the environment's dynamics beside
+it (:func:`baselines.straight_line.straight_line_value`: lower wherever the pursuer reaches its cap
+first, since it may keep thrusting on the cap and turn, where the paper's pursuer coasts) and the
 closed-loop capture times measured in the parallel environment (``dt`` 0.01 and 0.001, a small
 capture radius, since point capture is unobservable in discrete time) of three pairings: Nash vs
 Nash, Nash pursuer vs pure evasion, pure pursuit vs Nash evader. The Nash side is run both as the
@@ -28,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from baselines.nash import solve
+from baselines.straight_line import straight_line_value
 from pe_env.params import SCENARIOS, GameParams, Scenario
 from pe_env.rollout import Episode, rollout
 
@@ -59,6 +62,7 @@ class Row:
     capture_time: float
     paper: float
     value: float
+    exact: float
     episode: Episode
 
 
@@ -80,6 +84,7 @@ def table_rows(
         # V(x0) at point capture, as in the paper (the scenario's own parameters have r = 0);
         # the policies, built on `params`, plan with the radius-aware value.
         value = float(solve(scenario.initial_state, scenario.params).capture_time)
+        exact = float(straight_line_value(scenario.initial_state, scenario.params).capture_time)
         for key, pursuer, evader in PAIRINGS:
             for mode in NASH_MODES:
                 for dt in dts:
@@ -100,6 +105,7 @@ def table_rows(
                             capture_time=episode.capture_time,
                             paper=scenario.paper_capture_times[key],
                             value=value,
+                            exact=exact,
                             episode=episode,
                         )
                     )
@@ -136,7 +142,9 @@ def _note(row: Row, max_time: float) -> str:
 
 def format_table(rows: Sequence[Row], max_time: float, markdown: bool = False) -> str:
     """Render the rows as a plain or markdown table."""
-    header = ["scenario", "pairing", "Nash side", "dt", "V(x0)", "ours", "paper", "note"]
+    header = [
+        "scenario", "pairing", "Nash side", "dt", "V(x0)", "exact V_r(x0)", "ours", "paper", "note",
+    ]  # fmt: skip
     lines = []
     for row in rows:
         lines.append(
@@ -146,6 +154,7 @@ def format_table(rows: Sequence[Row], max_time: float, markdown: bool = False) -
                 _MODE_LABELS[row.nash_mode],
                 f"{row.dt:g}",
                 f"{row.value:.4f}",
+                f"{row.exact:.4f}",
                 _fmt(row.capture_time),
                 _fmt(row.paper),
                 _note(row, max_time),
@@ -252,7 +261,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = table_rows(args.scenarios, args.dt, args.capture_radius, args.max_time)
     print(
         f"Table I in the environment (capture radius {args.capture_radius:g}; "
-        f"V(x0) from baselines.nash.solve, point capture)"
+        f"V(x0) from baselines.nash.solve, exact V_r(x0) from "
+        f"baselines.straight_line.straight_line_value, both point capture)"
     )
     print(format_table(rows, args.max_time, markdown=args.markdown))
     if args.figures is not None:

@@ -64,19 +64,30 @@ def _oracle_cases(n: int, seed: int) -> list[tuple[np.ndarray, GameParams]]:
 
 def _agrees_with_the_oracle(x: np.ndarray, params: GameParams) -> None:
     """The value, and the earliest capture of its line by the cone program at 100 and 200
-    steps: the program is no sooner than the solver, and later by at most its own change."""
+    steps: the program is no sooner than the solver, and later by at most its own change.
+
+    Where the optimal thrust turns faster than the steps resolve (a free arc whose costate
+    nearly vanishes, a near-instant swing of the thrust), the program is not yet in its
+    second-order regime at 100 steps; there the step counts double (up to 3200) until it is."""
     sol = straight_line_value(x, params)
     w = params.evader_max_speed * np.array([np.cos(sol.evader_heading), np.sin(sol.evader_heading)])
     unit = params.pursuer_max_speed / params.pursuer_max_accel
     t = sol.capture_time
-    coarse, fine = (
-        earliest_capture_near(x, w, params, n, t, halfwidth=1e-3 * unit, scan=0.1 * unit,
-                              tol=1e-10 * unit)
-        for n in (100, 200)
-    )  # fmt: skip
-    change = abs(coarse - fine)
-    assert fine >= t - 1e-8 * unit, (x, params, t, fine)
-    assert fine - t <= change + 1e-8 * unit, (x, params, t, coarse, fine)
+
+    def program(n: int) -> float:
+        return earliest_capture_near(
+            x, w, params, n, t, halfwidth=1e-3 * unit, scan=0.1 * unit, tol=1e-10 * unit
+        )
+
+    n = 100
+    coarse = program(n)
+    while True:
+        fine = program(2 * n)
+        assert fine >= t - 1e-8 * unit, (x, params, t, n, fine)
+        if fine - t <= abs(coarse - fine) + 1e-8 * unit:
+            return
+        assert 2 * n < 3200, (x, params, t, coarse, fine)
+        n, coarse = 2 * n, fine
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -119,7 +130,9 @@ def test_the_evader_heading_is_its_best_line(case):
         w = params.evader_max_speed * np.array([np.cos(h), np.sin(h)])
         exact = float(intercept(x, w, params).capture_time)
         assert exact <= sol.capture_time
-        fine = earliest_capture_near(x, w, params, 200, exact, 1e-3 * unit, 0.1 * unit, 1e-10 * unit)
+        fine = earliest_capture_near(
+            x, w, params, 200, exact, 1e-3 * unit, 0.1 * unit, 1e-10 * unit
+        )
         assert fine >= exact - 1e-8 * unit
         assert fine <= sol.capture_time + 1e-5 * unit
 
@@ -141,7 +154,9 @@ def test_scenario_ii_known_answers():
         point = sc.params.replace(capture_radius=0.0)
     line = intercept(x, w, at_001)
     assert line.capture_time == pytest.approx(5.329, abs=1e-3)
-    assert line.capture_time == pytest.approx(earliest_capture(x, w, at_001, 200, scan=0.1), abs=1e-4)
+    assert line.capture_time == pytest.approx(
+        earliest_capture(x, w, at_001, 200, scan=0.1), abs=1e-4
+    )
     value = straight_line_value(x, point)
     assert value.regime == 3
     assert value.capture_time == pytest.approx(5.3359, abs=1e-4)
