@@ -54,6 +54,9 @@ EVAL_SEED = 7
 CHUNK = 100
 PRETRAINED = Path(__file__).parent / "pretrained"
 DEFAULT_PAIRS = (
+    f"{PRETRAINED / 'pursuer_ppo.zip'}:straight_line_open_loop",
+    "guidance:straight_line_open_loop",
+    "straight_line_open_loop:straight_line_open_loop",
     f"{PRETRAINED / 'pursuer_ppo.zip'}:nash_open_loop",
     "guidance:nash_open_loop",
     "nash_open_loop:nash_open_loop",
