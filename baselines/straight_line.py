@@ -417,16 +417,16 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, starts, ends, plans
         a0, b, on_cap, dd, e = _frame(al, vx, vy, dx, dy, wx, wy)
         starts[j] = _first_root(a0, b, on_cap, dd, e, r)
     level = 0.0
-    j_end = -1
     for _ in range(_N_ROUNDS):
         # Extend the chain: every scanned interval that starts before the level and ends after.
         moved = True
+        j_end = -1
         while moved:
             moved = False
             for j in range(m):
                 if starts[j] < level < ends[j]:
                     level, j_end, moved = ends[j], j, True
-        if j_end >= 0:
+        if j_end >= 0:  # the chain's end is a scanned interval's: its plan
             plan[:] = plans[j_end]
         # Is the level in some interval between the scanned directions? The least gap over
         # all directions, from the scan refined by golden section next to its best.

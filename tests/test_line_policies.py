@@ -29,6 +29,18 @@ def test_the_open_loop_pair_ends_at_the_straight_line_value():
         assert abs(ep.capture_time - value) <= dt
 
 
+def test_the_open_loop_pair_on_the_evaluation_states():
+    """The same on 60 of the evaluation's states (fold states included: there the best line
+    grazes a flyby and the plan is the chain's last interval's), within a step, all captured."""
+    from training.evaluate import evaluation_states
+
+    x = evaluation_states(60, 7, PARAMS)
+    ep = batch_rollout(PARAMS, "straight_line_open_loop", "straight_line_open_loop", x, dt=0.01)
+    value = straight_line_value(x, PARAMS).capture_time
+    assert np.all(ep.captured)
+    assert np.max(np.abs(ep.capture_time - value)) <= 0.01
+
+
 def test_the_intercept_pursuer_beats_bang_coast_and_guidance_on_every_line():
     """Against evaders committed to 16 lines from Scenario II's state, the re-planning exact
     interception captures within 0.2% of each line's exact earliest capture, and no later than

@@ -224,10 +224,12 @@ def test_bang_coast_is_the_earliest_capture_where_the_cap_is_out_of_reach():
 
 def test_the_plan_flown_meets_the_line():
     """The open-loop plan, integrated finely with its own thrust, ends within the radius of
-    the evader's line point at the capture time (Scenario II, both a free arc and a slide)."""
+    the evader's line point at the capture time (Scenario II: a free arc and a slide; a fold,
+    where the best line grazes a flyby and the plan ends the chain of separating intervals)."""
     sc = SCENARIOS["II"]
     p = sc.params
-    for x in (sc.initial_state, np.array([0.0, 0.0, 1.2, -1.6, 3.0, 1.0])):
+    fold = np.array([0.0, 0.0, 1.75315929, 0.52913657, 1.26234748, 0.16120899])
+    for x in (sc.initial_state, np.array([0.0, 0.0, 1.2, -1.6, 3.0, 1.0]), fold):
         sol = straight_line_value(x, p)
         n = 20000
         dt = sol.capture_time / n
