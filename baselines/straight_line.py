@@ -66,6 +66,8 @@ _N_SCAN = 16
 _N_SLOW = 64
 _N_HEADINGS = 24
 _N_GOLDEN = 44
+# Golden steps of the least gap over directions (to 1e-5 rad: the gap is quadratic there).
+_N_GAP_GOLDEN = 24
 # Rounds of the chain and its check against every direction.
 _N_ROUNDS = 24
 _N_ROOT = 80
@@ -247,12 +249,21 @@ def _scan_exact(i, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, fs, scratch):
 
 @njit(cache=True, error_model="numpy")
 def _upper(alpha, vx, vy, dx, dy, wx, wy, r):
-    """``τ(d)`` where the third branch holds (``(τ, True)``), else the bound ``τ(d) < t2``
-    (``(t2, False)``): one free arc, no nested root."""
-    a0, b, on_cap, dd, e = _frame(alpha, vx, vy, dx, dy, wx, wy)
-    t2, x2 = _path(0.0, a0, b, on_cap)[:2]
-    t3 = (dd + t2 - x2 - r) / (1.0 - e)
-    return (t3, True) if t3 >= t2 else (t2, False)
+    """An upper bound of ``τ(d)`` in closed form: the last root of the gap of the bang-coast
+    path along ``d`` (full thrust along ``d`` to the cap, then coasting), whose support is at
+    most ``h``; ``inf`` where that path never overtakes the line."""
+    a0, b, _, dd, e = _frame(alpha, vx, vy, dx, dy, wx, wy)
+    c_h = math.sqrt(max(1.0 - b * b, 0.0))  # the speed along d at the cap
+    t_h = max(c_h - a0, 0.0)
+    c0 = r - dd
+    if c_h <= e:
+        return math.inf
+    x_h = a0 * t_h + 0.5 * t_h * t_h
+    if x_h + c0 - e * t_h >= 0.0:  # the root is on the thrust arc (the quadratic's larger)
+        p = a0 - e
+        disc = p * p - 2.0 * c0
+        return max(-p + math.sqrt(max(disc, 0.0)), 0.0)
+    return t_h - (x_h + c0 - e * t_h) / (c_h - e)
 
 
 @njit(cache=True, error_model="numpy")
@@ -260,8 +271,8 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
     """``max_d τ(d)`` (the line ``w``, or with ``evader_speed > 0`` the evader's best line
     ``w = evader_speed · d``) and its plan. Returns ``τ``.
 
-    The scan bounds ``τ`` in every direction from the long path alone (:func:`_upper`) and
-    computes it exactly only where the bound beats the best so far, and next to the best.
+    The scan bounds ``τ`` in every direction in closed form (:func:`_upper`) and computes it
+    exactly only where the bound beats the best so far, and next to the best.
     ``scan`` (``(_N_SCAN, 3)``) receives the directions, ``τ`` (NaN where only bounded) and the
     bounds."""
     step = 2.0 * math.pi / _N_SCAN
@@ -271,8 +282,7 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
         al = base + i * step
         if evader_speed > 0.0:
             wx, wy = evader_speed * math.cos(al), evader_speed * math.sin(al)
-        ub, _exact = _upper(al, vx, vy, dx, dy, wx, wy, r)
-        scan[i, 0], scan[i, 1], scan[i, 2] = al, np.nan, ub
+        scan[i, 0], scan[i, 1], scan[i, 2] = al, np.nan, _upper(al, vx, vy, dx, dy, wx, wy, r)
     best = -1.0
     i_best = 0
     while True:
@@ -441,7 +451,7 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, starts, ends, plans
         f1 = _gap_at(x1, vx, vy, dx, dy, wx, wy, r, level)
         f2 = _gap_at(x2, vx, vy, dx, dy, wx, wy, r, level)
         al_worst = base + j_worst * step
-        for _ in range(_N_GOLDEN):
+        for _ in range(_N_GAP_GOLDEN):
             if f1 <= f2:
                 hi, x2, f2 = x2, x1, f1
                 x1 = hi - g * (hi - lo)
