@@ -21,6 +21,7 @@ pytest.importorskip("stable_baselines3")
 
 from baselines.guidance import InterceptGuidance, intercept_point
 from baselines.nash import value
+from baselines.straight_line import straight_line_value
 from baselines.truth import game_value
 from pe_env import GameParams, core
 from pe_env.rollout import rollout
@@ -302,8 +303,10 @@ def test_evaluate_command(tiny_run: Path, tmp_path: Path, monkeypatch: pytest.Mo
     assert len(rows) == 8
     states = evaluate.evaluation_states(4, evaluate.EVAL_SEED, PARAMS)
     guidance = [r for r in rows if r["pursuer"] == "guidance"]
-    np.testing.assert_allclose([float(r["V_r"]) for r in guidance], value(states, PARAMS))
     truth = game_value(states, PARAMS)
+    exact = straight_line_value(states, PARAMS).capture_time  # V_r: the exact straight line
+    np.testing.assert_allclose([float(r["V_r"]) for r in guidance], exact)
+    np.testing.assert_allclose(truth.straight_line, exact)
     np.testing.assert_allclose([float(r["W"]) for r in guidance], truth.value)
     for r in guidance:
         assert float(r["ratio"]) == pytest.approx(float(r["T"]) / float(r["V_r"]))
