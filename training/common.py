@@ -303,17 +303,35 @@ class PPOPolicy:
 
 def make_opponent(spec: str | Policy, role: str, params: GameParams, dt: float) -> Policy:
     """A policy for ``role`` from a registered name, a ``.zip`` PPO checkpoint path (optionally
-    written ``ppo:<path>``), or a policy object (returned as is)."""
+    written ``ppo:<path>``), an RLlib checkpoint of :mod:`training.rllib` (``rllib:<dir>``, or the
+    directory; needs the ``rllib`` extra), or a policy object (returned as is)."""
     if isinstance(spec, str):
         path = spec.removeprefix("ppo:")
         if spec.startswith("ppo:") or path.endswith(".zip"):
             return PPOPolicy(path, role)
+        if _is_rllib_spec(spec):
+            from training.rllib_policy import RLlibPolicy
+
+            return RLlibPolicy(spec, role)
     return make_policy(spec, role, params, dt=dt)  # type: ignore[arg-type]
+
+
+def _is_rllib_spec(spec: str) -> bool:
+    """``rllib:<path>``, or a directory holding an RLlib checkpoint of :mod:`training.rllib`
+    (``pe_env.json``; the same test as :func:`training.rllib_policy.is_rllib_spec`, without
+    importing Ray)."""
+    if spec.startswith("rllib:"):
+        return True
+    path = Path(spec)
+    return path.is_dir() and any((p / "pe_env.json").is_file() for p in (path, path / "final"))
 
 
 def policy_name(spec: str | Policy) -> str:
     """A short label: the name, ``<run>/<file>`` for a run's checkpoint, the stem for others."""
     if isinstance(spec, str):
+        if _is_rllib_spec(spec):
+            path = Path(spec.removeprefix("rllib:"))
+            return f"rllib:{path.parent.name}/{path.name}"
         if not spec.endswith(".zip"):
             return spec
         path = Path(spec.removeprefix("ppo:"))
