@@ -278,6 +278,16 @@ def test_bad_checkpoints_are_clear_errors(both_run, tmp_path):
         RLlibPolicy(broken, "evader")
     with pytest.raises(CheckpointError, match="corrupt"):
         trainer.resume_path(broken)
+    # A checkpoint whose states are torn cannot be resumed from, and nothing is written.
+    torn = tmp_path / "torn"
+    shutil.copytree(run_dir / "final", torn)
+    state = torn / "learner_group" / "learner" / "state.pkl"
+    state.write_bytes(state.read_bytes()[:40])
+    target = tmp_path / "resumed"
+    config = trainer.load_config("both", overrides=TINY)
+    with pytest.raises(CheckpointError, match="cannot be restored"):
+        trainer.train(config, 3, target, resume=torn, verbose=False)
+    assert not any(target.iterdir())
 
 
 def _cli(*args, **kwargs):

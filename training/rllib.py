@@ -371,12 +371,29 @@ def train(
     """Train (or continue from ``resume``) up to ``n_timesteps``; returns the last checkpoint
     written and whether a signal stopped the run. ``max_iterations`` caps this call's
     iterations (tests)."""
+    import torch
     from ray.rllib.algorithms.ppo import PPO
 
+    torch.set_num_threads(1)  # the local runner and learner, as Ray's actors run
     init_ray(address, num_cpus)
     run_dir.mkdir(parents=True, exist_ok=True)
-    algo_config = build_algo_config(config, seed, num_env_runners, num_learners)
+    # A resumed run seeds its envs with seed + the steps done, so as not to replay its episodes
+    # (the weights and optimiser states come from the checkpoint).
+    done = 0 if resume is None else int(check_checkpoint(resume)["timesteps"])
+    algo_config = build_algo_config(config, seed + done, num_env_runners, num_learners)
     algo = PPO(config=algo_config)
+    if resume is not None:
+        try:
+            algo.restore_from_path(str(resume.resolve()))
+        except Exception as error:  # whatever pickle, torch or RLlib raise for a bad file
+            algo.stop()
+            raise CheckpointError(
+                f"checkpoint {resume} cannot be restored ({type(error).__name__}: {error}). "
+                f"Nothing was changed: pass an earlier checkpoint to --resume"
+            ) from error
+    for root in (run_dir, run_dir / "checkpoints"):  # left by a run killed while saving
+        for torn in root.glob(".*.tmp") if root.is_dir() else ():
+            shutil.rmtree(torn, ignore_errors=True)
     log = ResultLog(run_dir / "tb")
     stop = {"requested": False}
 
@@ -387,8 +404,6 @@ def train(
     previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
     last = None
     try:
-        if resume is not None:
-            algo.restore_from_path(str(resume.resolve()))
         runners = algo_config.num_env_runners
         write_metadata(
             run_dir,
@@ -416,11 +431,9 @@ def train(
             if algo.iteration % freq == 0:
                 last = save_checkpoint(algo, run_dir, config)
         interrupted = lifetime_steps(algo) < total
-        if interrupted:
-            if last is None or last.name != f"{CHECKPOINT_PREFIX}{algo.iteration:06d}":
-                last = save_checkpoint(algo, run_dir, config)
-        else:
-            save_checkpoint(algo, run_dir, config)
+        if last is None or last.name != f"{CHECKPOINT_PREFIX}{algo.iteration:06d}":
+            last = save_checkpoint(algo, run_dir, config)
+        if not interrupted:
             last = save_checkpoint(algo, run_dir, config, name="final")
     finally:
         for sig, old in previous.items():
