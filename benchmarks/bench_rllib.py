@@ -146,7 +146,7 @@ def main() -> int:
 
     torch.set_num_threads(1)  # as Ray's actors and the SB3 trainer run
 
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     rows = []
     try:
         for role in ("both", "pursuer"):

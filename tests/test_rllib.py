@@ -49,7 +49,7 @@ TINY = {
 def ray_cluster():
     """A local Ray for this module: started here, shut down after the last test."""
     assert not ray.is_initialized()
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield ray.get_runtime_context().gcs_address
     ray.shutdown()
 
@@ -354,3 +354,20 @@ def test_a_killed_run_resumes_from_its_last_checkpoint(ray_cluster, tmp_path):
     assert target <= final["timesteps"] < target + 400
     assert final["iteration"] > meta["iteration"]
     assert json.loads((run_dir / "run.json").read_text())["resumed_from"] == str(latest)
+
+
+def test_remote_env_runner_and_learner(ray_cluster, tmp_path):
+    """--num-env-runners and --num-learners put the sampling and the update on Ray actors; the
+    checkpoint the driver writes holds the remote learner's modules."""
+    run_dir = tmp_path / "remote"
+    sets = _sets({**TINY, "n_timesteps": 400})
+    out = _cli(
+        "--run-dir", str(run_dir), "--address", ray_cluster, "--num-env-runners", "1",
+        "--num-learners", "1", *sets,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-3000:]
+    run = json.loads((run_dir / "run.json").read_text())
+    assert run["num_env_runners"] == 1 and run["num_learners"] == 1
+    assert json.loads((run_dir / "final" / "pe_env.json").read_text())["timesteps"] >= 400
+    for role in ("pursuer", "evader"):
+        assert RLlibPolicy(run_dir, role).act(np.array([0, 0, 0, 1, 3, 3.0])).shape == (2,)
