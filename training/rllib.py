@@ -278,10 +278,23 @@ def check_checkpoint(path: Path) -> dict[str, Any]:
 # ---- the run ----------------------------------------------------------------------------------
 
 
+def require_ray() -> Any:
+    """The ``ray`` module, or ``SystemExit`` saying how to install the ``rllib`` extra."""
+    try:
+        import ray
+        import ray.rllib
+    except ImportError as error:
+        raise SystemExit(
+            f"Ray RLlib is not installed here ({error}): it is the rllib extra, installed in its "
+            f"own environment (README, 'RLlib')"
+        ) from error
+    return ray
+
+
 def init_ray(address: str | None, num_cpus: int | None) -> None:
     """Join the cluster at ``address`` (``"auto"``: the one ``ray start`` set up here), or start a
     local Ray with ``num_cpus``."""
-    import ray
+    ray = require_ray()
 
     if ray.is_initialized():
         return
@@ -505,6 +518,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--num-learners", type=int, help="remote learner actors (0: local)")
     parser.add_argument("--max-iterations", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    require_ray()
     for name in ("num_env_runners", "num_learners"):
         value = getattr(args, name)
         if value is not None and value < 0:

@@ -98,6 +98,13 @@ class RLlibPolicy:
     def __init__(self, checkpoint: str | os.PathLike[str], role: str, name: str | None = None):
         if role not in core.AGENTS:
             raise ValueError(f"role must be one of {core.AGENTS}, got {role!r}")
+        try:
+            from ray.rllib.core.rl_module.rl_module import RLModule
+        except ImportError as error:
+            raise ImportError(
+                f"{os.fspath(checkpoint)} is an RLlib checkpoint: playing it needs the rllib "
+                f"extra (README, 'RLlib'), which is not installed here ({error})"
+            ) from error
         path = resolve_checkpoint(checkpoint)
         meta = _read_metadata(path)
         if role not in meta["roles"]:
@@ -108,7 +115,6 @@ class RLlibPolicy:
         module_dir = path / "learner_group" / "learner" / "rl_module" / role
         if not module_dir.is_dir():
             raise CheckpointError(f"RLlib checkpoint {path} has no module {role!r} ({module_dir})")
-        from ray.rllib.core.rl_module.rl_module import RLModule
 
         try:
             self.module = RLModule.from_checkpoint(str(module_dir.resolve()))
