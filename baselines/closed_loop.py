@@ -40,6 +40,7 @@ from baselines.exploit import RANDOM_PARAMS, ScheduledEvader, random_states
 from baselines.guarantee import evasion_margin, side_step_radius
 from baselines.nash import solve
 from baselines.policies import NashEvader, NashEvaderOpenLoop, SideStepEvader
+from baselines.straight_line import intercept, straight_line_value
 from pe_env.params import SCENARIOS, GameParams
 from pe_env.policy import Policy, RandomPolicy
 from pe_env.rollout import BatchEpisodes, batch_rollout
@@ -53,6 +54,7 @@ __all__ = [
     "main",
     "save_side_step_figure",
     "side_step_games",
+    "straight_headings",
     "study_states",
     "suite_capture_times",
 ]
@@ -144,9 +146,8 @@ def evader_suite(
     sol = solve(states, point)
     value = np.atleast_1d(sol.capture_time)
     the = np.atleast_1d(sol.evader_heading)
-    los = np.arctan2(states[:, 5] - states[:, 1], states[:, 4] - states[:, 0])
     k = _STRAIGHT_HEADINGS
-    straight = np.concatenate([los + 2.0 * np.pi * j / k for j in range(k)])[:, None]
+    straight = straight_headings(states)[:, None]
     turn_t = np.concatenate([f * value for f, _ in _LATE_TURNS])[:, None]
     turn_h = np.concatenate(
         [np.stack([the, the + math.radians(deg)], axis=1) for _, deg in _LATE_TURNS]
@@ -191,6 +192,14 @@ def suite_capture_times(
     return out
 
 
+def straight_headings(states: FloatArray) -> FloatArray:
+    """The suite's "straight lines": :data:`_STRAIGHT_HEADINGS` headings about the line of sight
+    P -> E, ``(16 N,)``, line ``j`` of state ``i`` at ``j N + i`` (``np.tile`` order)."""
+    los = np.arctan2(states[:, 5] - states[:, 1], states[:, 4] - states[:, 0])
+    k = _STRAIGHT_HEADINGS
+    return np.concatenate([los + 2.0 * np.pi * j / k for j in range(k)])
+
+
 def line_capture_ratios(
     pursuer: str | Policy,
     states: npt.ArrayLike,
@@ -198,20 +207,16 @@ def line_capture_ratios(
     dt: float = 0.01,
     max_time: float = 30.0,
 ) -> FloatArray:
-    """Capture time of ``pursuer`` against full-speed evaders on :data:`_STRAIGHT_HEADINGS`
-    lines about the line of sight, over each line's exact earliest capture: ``(16, N)``."""
-    from baselines.straight_line import intercept
-
+    """Capture time of ``pursuer`` against the suite's "straight lines" (full speed on
+    :data:`_STRAIGHT_HEADINGS` lines about the line of sight), over each line's exact earliest
+    capture: ``(16, N)``."""
     batch = np.atleast_2d(np.asarray(states, dtype=np.float64))
-    k = _STRAIGHT_HEADINGS
-    los = np.arctan2(batch[:, 5] - batch[:, 1], batch[:, 4] - batch[:, 0])
-    heading = np.concatenate([los + 2.0 * np.pi * j / k for j in range(k)])
-    tiled = np.tile(batch, (k, 1))
+    heading = straight_headings(batch)
     w = params.evader_max_speed * np.stack([np.cos(heading), np.sin(heading)], axis=1)
+    tiled = np.tile(batch, (_STRAIGHT_HEADINGS, 1))
     exact = np.atleast_1d(intercept(tiled, w, params).capture_time)
-    evader = ScheduledEvader(params, dt, np.zeros((len(tiled), 0)), heading[:, None])
-    episodes = batch_rollout(params, pursuer, evader, tiled, dt=dt, max_time=max_time)
-    return (episodes.capture_time / exact).reshape(k, len(batch))
+    times = suite_capture_times(pursuer, batch, params, dt, max_time, ("straight lines",))
+    return times["straight lines"] / exact.reshape(_STRAIGHT_HEADINGS, len(batch))
 
 
 def _lines_table(
@@ -220,8 +225,6 @@ def _lines_table(
     dt: float,
     max_time: float,
 ) -> None:
-    from baselines.straight_line import straight_line_value
-
     print(
         f"T / T_line against 16 committed straight lines (T_line: the exact earliest capture, "
         f"baselines.straight_line.intercept); max (median); dt {dt:g}, max_time {max_time:g} s"

@@ -60,7 +60,7 @@ __all__ = [
 
 FloatArray = npt.NDArray[np.float64]
 
-# Directions scanned before the refinement, Illinois steps, and the tolerances of the roots.
+# Directions scanned before the refinement.
 _N_SCAN = 16
 # Directions of the first-contact chain, evader headings and golden steps of its slow path.
 _N_SLOW = 64
@@ -70,6 +70,7 @@ _N_GOLDEN = 44
 _N_GAP_GOLDEN = 24
 # Rounds of the chain and its check against every direction.
 _N_ROUNDS = 24
+# Steps and tolerance of the scalar roots.
 _N_ROOT = 80
 _XTOL = 1e-15
 # A pursuer this close (relative) to its cap is on it.
@@ -239,12 +240,12 @@ def _tau(alpha, vx, vy, dx, dy, wx, wy, r, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _scan_exact(i, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, fs, scratch):
+def _scan_exact(i, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, scratch):
     """``τ`` and the stationarity residual of the scan's direction ``i``, exactly."""
     al = scan[i, 0]
     if evader_speed > 0.0:
         wx, wy = evader_speed * math.cos(al), evader_speed * math.sin(al)
-    scan[i, 1], fs[i] = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)
+    scan[i, 1], scan[i, 3] = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)
 
 
 @njit(cache=True, error_model="numpy")
@@ -277,12 +278,12 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
     bounds."""
     step = 2.0 * math.pi / _N_SCAN
     base = math.atan2(dy, dx)
-    fs = np.full(_N_SCAN, np.nan)
     for i in range(_N_SCAN):
         al = base + i * step
         if evader_speed > 0.0:
             wx, wy = evader_speed * math.cos(al), evader_speed * math.sin(al)
-        scan[i, 0], scan[i, 1], scan[i, 2] = al, np.nan, _upper(al, vx, vy, dx, dy, wx, wy, r)
+        scan[i, 0], scan[i, 2] = al, _upper(al, vx, vy, dx, dy, wx, wy, r)
+        scan[i, 1] = scan[i, 3] = np.nan
     best = -1.0
     i_best = 0
     while True:
@@ -292,20 +293,20 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
                 i_next, top = i, scan[i, 2]
         if i_next < 0:
             break
-        _scan_exact(i_next, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, fs, scratch)
+        _scan_exact(i_next, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, scratch)
         if scan[i_next, 1] > best:
             best, i_best = scan[i_next, 1], i_next
             plan[:] = scratch
     for i in ((i_best - 1) % _N_SCAN, (i_best + 1) % _N_SCAN):
-        if np.isnan(fs[i]):
-            _scan_exact(i, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, fs, scratch)
+        if np.isnan(scan[i, 3]):
+            _scan_exact(i, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, scratch)
     # dτ/dα has the sign of -F: bracket the maximum next to the best scan point.
-    if fs[i_best] < 0.0:
-        lo, hi, f_lo = base + i_best * step, base + (i_best + 1) * step, fs[i_best]
-        f_hi = fs[(i_best + 1) % _N_SCAN]
+    if scan[i_best, 3] < 0.0:
+        lo, hi, f_lo = base + i_best * step, base + (i_best + 1) * step, scan[i_best, 3]
+        f_hi = scan[(i_best + 1) % _N_SCAN, 3]
     else:
-        lo, hi, f_hi = base + (i_best - 1) * step, base + i_best * step, fs[i_best]
-        f_lo = fs[(i_best - 1) % _N_SCAN]
+        lo, hi, f_hi = base + (i_best - 1) * step, base + i_best * step, scan[i_best, 3]
+        f_lo = scan[(i_best - 1) % _N_SCAN, 3]
     if not (f_lo < 0.0 < f_hi):
         return best
     side = 0
@@ -383,7 +384,7 @@ def _gap_at(alpha, vx, vy, dx, dy, wx, wy, r, T):
 
 
 @njit(cache=True, error_model="numpy")
-def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, starts, ends, plans):
+def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, scan, starts, ends, plans):
     """The earliest capture ``T(w)`` of the line ``w`` and its plan.
 
     ``T(w) = max_d τ(d)`` wherever the maximiser separates the agents at the start
@@ -394,7 +395,6 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, starts, ends, plans
     checked against every direction (the least gap at the chain's end, refined by golden
     section), each direction that still separates there extending the chain to its ``τ``
     (which converges on the local maximum of ``τ`` that ends the chain)."""
-    scan = np.empty((_N_SCAN + 1, 3))
     best = _best(vx, vy, dx, dy, wx, wy, r, 0.0, plan, scratch, scan)
     if math.cos(plan[1]) * dx + math.sin(plan[1]) * dy > r:
         return best
@@ -474,18 +474,18 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, starts, ends, plans
 
 
 @njit(cache=True, error_model="numpy")
-def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, starts, ends, plans):
+def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, plans):
     """``V_sl``: ``max_d τ(d)`` with ``w = v̄E d`` where its maximiser separates the agents at
     the start; elsewhere the best of the first contacts over :data:`_N_HEADINGS` evader
     headings, refined by golden section next to the best."""
-    best = _best(vx, vy, dx, dy, 0.0, 0.0, r, e_speed, plan, scratch, np.empty((_N_SCAN, 3)))
+    best = _best(vx, vy, dx, dy, 0.0, 0.0, r, e_speed, plan, scratch, scan)
     heading = plan[1]
     if math.cos(heading) * dx + math.sin(heading) * dy > r:
         return best, heading
     # The bound max_d τ(d) is the value if its own line is met no sooner.
     trial = np.empty(_PLAN)
     wx, wy = e_speed * math.cos(heading), e_speed * math.sin(heading)
-    value = _first_contact(vx, vy, dx, dy, wx, wy, r, trial, scratch, starts, ends, plans)
+    value = _first_contact(vx, vy, dx, dy, wx, wy, r, trial, scratch, scan, starts, ends, plans)
     if value >= best * (1.0 - 1e-12):
         return best, heading
     plan[:] = trial
@@ -494,7 +494,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, starts, ends, plans):
     for k in range(1, _N_HEADINGS):
         be = heading + k * step
         t = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
-                           trial, scratch, starts, ends, plans)  # fmt: skip
+                           trial, scratch, scan, starts, ends, plans)  # fmt: skip
         if t > value:
             value, center = t, be
             plan[:] = trial
@@ -504,7 +504,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, starts, ends, plans):
     f = np.empty(2)
     for i, be in enumerate((x1, x2)):
         f[i] = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
-                              trial, scratch, starts, ends, plans)  # fmt: skip
+                              trial, scratch, scan, starts, ends, plans)  # fmt: skip
         if f[i] > value:
             value, center = f[i], be
             plan[:] = trial
@@ -518,7 +518,9 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, starts, ends, plans):
             x2 = be = lo + g * (hi - lo)
             slot = 1
         wx, wy = e_speed * math.cos(be), e_speed * math.sin(be)
-        f[slot] = _first_contact(vx, vy, dx, dy, wx, wy, r, trial, scratch, starts, ends, plans)
+        f[slot] = _first_contact(
+            vx, vy, dx, dy, wx, wy, r, trial, scratch, scan, starts, ends, plans
+        )
         if f[slot] > value:
             value, center = f[slot], be
             plan[:] = trial
@@ -528,6 +530,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, starts, ends, plans):
 @njit(cache=True, nogil=True, error_model="numpy")
 def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
     scratch = np.empty(_PLAN)
+    scan = np.empty((_N_SCAN + 1, 4))
     starts = np.empty(_N_SLOW)
     ends = np.empty(_N_SLOW)
     buf = np.empty((_N_SLOW, _PLAN))
@@ -543,11 +546,11 @@ def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
         vx, vy = x[i, 2], x[i, 3]
         if evader_speed > 0.0:
             times[i], heading[i] = _value(
-                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, starts, ends, buf
+                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, scan, starts, ends, buf
             )
         else:
             times[i] = _first_contact(vx, vy, dx, dy, w[i, 0], w[i, 1], r, plans[i], scratch,
-                                      starts, ends, buf)  # fmt: skip
+                                      scan, starts, ends, buf)  # fmt: skip
             heading[i] = math.atan2(w[i, 1], w[i, 0])
 
 

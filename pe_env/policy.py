@@ -5,24 +5,24 @@ environments' convention (a vector in the unit disk, scaled by ``pursuer_max_acc
 pursuer's thrust or by ``evader_max_speed`` for the evader's velocity). A role environment's
 ``opponent`` is a :class:`Policy` object or a registered name:
 
-====================  ===============================  ===============================
-name                  pursuer                          evader
-====================  ===============================  ===============================
-``"random"``          :class:`RandomPolicy`            :class:`RandomPolicy`
-``"straight"``        :class:`StraightPolicy`          :class:`StraightPolicy`
-``"nash"``            ``NashPursuer``                  ``NashEvader``
-``"nash_open_loop"``  ``NashPursuerOpenLoop``          ``NashEvaderOpenLoop``
-``"pure_pursuit"``    ``PurePursuit``                  --
-``"pure_evasion"``    --                               ``PureEvasion``
-``"side_step"``       --                               ``SideStepEvader``
-``"guidance"``        ``InterceptGuidance``            --
-``"intercept"``       ``LineInterceptPursuer``         ``StraightLineEvader``
+=============================  ===============================  ==============================
+name                           pursuer                          evader
+=============================  ===============================  ==============================
+``"random"``                   :class:`RandomPolicy`            :class:`RandomPolicy`
+``"straight"``                 :class:`StraightPolicy`          :class:`StraightPolicy`
+``"nash"``                     ``NashPursuer``                  ``NashEvader``
+``"nash_open_loop"``           ``NashPursuerOpenLoop``          ``NashEvaderOpenLoop``
+``"pure_pursuit"``             ``PurePursuit``                  --
+``"pure_evasion"``             --                               ``PureEvasion``
+``"side_step"``                --                               ``SideStepEvader``
+``"guidance"``                 ``InterceptGuidance``            --
+``"intercept"``                ``LineInterceptPursuer``         ``StraightLineEvader``
 ``"straight_line_open_loop"``  ``StraightLinePursuerOpenLoop``  ``StraightLineEvaderOpenLoop``
-``"nash_paper"``      ``PaperNashPursuer``             ``NashEvader``
-``"nash_governed"``   ``GovernedNashPursuer``          --
-``"hji"``             ``HJIPursuer``                   ``HJIEvader``
-``"expert"``          ``ExpertPursuer``                ``ExpertEvader``
-====================  ===============================  ===============================
+``"nash_paper"``               ``PaperNashPursuer``             ``NashEvader``
+``"nash_governed"``            ``GovernedNashPursuer``          --
+``"hji"``                      ``HJIPursuer``                   ``HJIEvader``
+``"expert"``                   ``ExpertPursuer``                ``ExpertEvader``
+=============================  ===============================  ==============================
 
 ``"nash_paper_open_loop"`` is an alias of ``"nash_open_loop"``. All but the first two are
 ``"baselines.<module>:<class>"`` strings, imported the first time they are used.

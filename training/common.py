@@ -12,7 +12,7 @@ import io
 import os
 import re
 import zipfile
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -395,6 +395,20 @@ def play_batch(
     )
     frames = None if episodes.states is None else episodes.states[:, :record].copy()
     return BatchResult(states, episodes.capture_time, frames)
+
+
+def parse_overrides(pairs: Sequence[str]) -> dict[str, Any]:
+    """``--set`` pairs, ``["ppo.gamma=0.99", "opponent=[a, b]"]`` -> ``{"ppo.gamma": 0.99,
+    "opponent": [...]}`` (YAML values; a pair without ``=`` is a one-line ``SystemExit``)."""
+    import yaml
+
+    overrides = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--set expects key=value (e.g. ppo.gamma=0.99), got {pair!r}")
+        overrides[key.strip()] = yaml.safe_load(value)
+    return overrides
 
 
 def nested_update(config: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:

@@ -45,7 +45,7 @@ import yaml
 
 from pe_env import core
 from pe_env.policy import registered_opponents
-from training.common import CheckpointError, nested_update
+from training.common import CheckpointError, nested_update, parse_overrides
 
 HYPERPARAMS = Path(__file__).parent / "hyperparams" / "rllib_ppo.yml"
 ENTRIES = ("both", "pursuer", "evader")
@@ -64,17 +64,6 @@ def policy_mapping_fn(agent_id: str, episode: Any = None, **kwargs: Any) -> str:
 
 
 # ---- configuration ----------------------------------------------------------------------------
-
-
-def parse_overrides(pairs: Sequence[str]) -> dict[str, Any]:
-    """``["ppo.lr=1e-4"]`` -> ``{"ppo.lr": 0.0001}`` (YAML values)."""
-    overrides = {}
-    for pair in pairs:
-        key, sep, value = pair.partition("=")
-        if not sep or not key:
-            raise SystemExit(f"--set expects key=value (e.g. ppo.lr=1e-4), got {pair!r}")
-        overrides[key.strip()] = yaml.safe_load(value)
-    return overrides
 
 
 def load_config(

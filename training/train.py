@@ -51,6 +51,7 @@ from training.common import (
     nash_potential,
     nash_table_potential,
     nested_update,
+    parse_overrides,
     play_batch,
     policy_name,
     save_atomic,
@@ -119,17 +120,6 @@ class MixedPolicy:
 
 
 # ---- configuration ----------------------------------------------------------------------------
-
-
-def parse_overrides(pairs: Sequence[str]) -> dict[str, Any]:
-    """``["ppo.gamma=0.99", "opponent=[a, b]"]`` -> ``{"ppo.gamma": 0.99, "opponent": [...]}``."""
-    overrides = {}
-    for pair in pairs:
-        key, sep, value = pair.partition("=")
-        if not sep or not key:
-            raise SystemExit(f"--set expects key=value (e.g. ppo.gamma=0.99), got {pair!r}")
-        overrides[key.strip()] = yaml.safe_load(value)
-    return overrides
 
 
 def load_config(

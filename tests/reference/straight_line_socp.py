@@ -137,9 +137,17 @@ def earliest_capture(
         lo, t = t, t + scan
     if math.isinf(hi):
         return math.inf
+    return _bisect(
+        lambda t: miss_distance(state, evader_velocity, t, params, n_steps) <= r, lo, hi, tol
+    )
+
+
+def _bisect(reach, lo: float, hi: float, tol: float) -> float:
+    """The first time ``reach`` holds in ``(lo, hi]`` (it does at ``hi``, not at ``lo``), to
+    ``tol``."""
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        if miss_distance(state, evader_velocity, mid, params, n_steps) <= r:
+        if reach(mid):
             hi = mid
         else:
             lo = mid
@@ -184,13 +192,7 @@ def earliest_capture_near(
             halfwidth *= 2.0
         if reach(lo):  # the scan's last step holds the first feasible time
             lo = prev
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if reach(mid):
-            hi = mid
-        else:
-            lo = mid
-    return hi
+    return _bisect(reach, lo, hi, tol)
 
 
 def main() -> int:
