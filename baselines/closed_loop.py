@@ -42,7 +42,7 @@ from baselines.nash import solve
 from baselines.policies import NashEvader, NashEvaderOpenLoop, SideStepEvader
 from baselines.straight_line import intercept, straight_line_value
 from pe_env.params import SCENARIOS, GameParams
-from pe_env.policy import Policy, RandomPolicy
+from pe_env.policy import Policy, RandomPolicy, make_policy
 from pe_env.rollout import BatchEpisodes, batch_rollout
 
 __all__ = [
@@ -91,9 +91,8 @@ LEARNED_EVADER = (
 
 
 def _learned_evader() -> Policy:
-    from training.common import PPOPolicy  # torch and stable-baselines3: only when asked for
-
-    return PPOPolicy(str(LEARNED_EVADER), "evader")
+    # the "ppo" scheme is registered by training (torch and stable-baselines3: only when asked)
+    return make_policy(f"ppo:{LEARNED_EVADER}", "evader", GameParams())
 
 
 class _Stack:

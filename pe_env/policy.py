@@ -3,36 +3,26 @@
 A policy acts from *raw* states ``(xP, yP, vPx, vPy, xE, yE)`` and returns actions in the
 environments' convention (a vector in the unit disk, scaled by ``pursuer_max_accel`` for the
 pursuer's thrust or by ``evader_max_speed`` for the evader's velocity). A role environment's
-``opponent`` is a :class:`Policy` object or a registered name:
+``opponent`` is a :class:`Policy` object, a registered name or a ``"scheme:argument"`` string.
 
-=============================  ===============================  ==============================
-name                           pursuer                          evader
-=============================  ===============================  ==============================
-``"random"``                   :class:`RandomPolicy`            :class:`RandomPolicy`
-``"straight"``                 :class:`StraightPolicy`          :class:`StraightPolicy`
-``"nash"``                     ``NashPursuer``                  ``NashEvader``
-``"nash_open_loop"``           ``NashPursuerOpenLoop``          ``NashEvaderOpenLoop``
-``"pure_pursuit"``             ``PurePursuit``                  --
-``"pure_evasion"``             --                               ``PureEvasion``
-``"side_step"``                --                               ``SideStepEvader``
-``"guidance"``                 ``InterceptGuidance``            --
-``"intercept"``                ``LineInterceptPursuer``         ``StraightLineEvader``
-``"straight_line_open_loop"``  ``StraightLinePursuerOpenLoop``  ``StraightLineEvaderOpenLoop``
-``"nash_paper"``               ``PaperNashPursuer``             ``NashEvader``
-``"nash_governed"``            ``GovernedNashPursuer``          --
-``"hji"``                      ``HJIPursuer``                   ``HJIEvader``
-``"expert"``                   ``ExpertPursuer``                ``ExpertEvader``
-=============================  ===============================  ==============================
-
-``"nash_paper_open_loop"`` is an alias of ``"nash_open_loop"``. All but the first two are
-``"baselines.<module>:<class>"`` strings, imported the first time they are used.
+This layer defines the protocol, two opponents of its own (``"random"`` and ``"straight"``:
+:class:`RandomPolicy`, :class:`StraightPolicy`) and the registry; it names no other opponent.
+The packages above it register theirs through the ``pe_env.opponents`` entry point group
+(``[project.entry-points."pe_env.opponents"]`` in their ``pyproject.toml``): each entry point
+is a function of no arguments that calls :func:`register_opponent` and
+:func:`register_opponent_scheme`. They are loaded once, the first time the registry is used.
+This distribution registers the baselines' strategies (``baselines.opponents``, whose docstring
+has the table of names) and the learned agents' schemes ``"ppo:<checkpoint.zip>"`` and
+``"rllib:<checkpoint dir>"`` (``training.opponents``).
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 import inspect
 import math
+import warnings
 from collections.abc import Callable
 from typing import Any, Literal, Protocol, runtime_checkable
 
@@ -51,6 +41,8 @@ __all__ = [
     "check_game_states",
     "make_policy",
     "register_opponent",
+    "register_opponent_scheme",
+    "registered_opponent_schemes",
     "registered_opponents",
     "require_dt",
 ]
@@ -258,6 +250,39 @@ class EvaderTracker:
 
 # name -> {role: factory or "module:attr" or None}
 _REGISTRY: dict[str, dict[Role, Factory | str | None]] = {}
+# scheme -> factory(argument, role, params, **kwargs) or "module:attr"
+_SCHEMES: dict[str, Factory | str] = {}
+PLUGIN_GROUP = "pe_env.opponents"
+"""The entry point group through which installed packages register their opponents."""
+_plugins_loaded = False
+
+
+def _load_plugins() -> None:
+    """Run every ``pe_env.opponents`` entry point once (sorted by name), before the registry is
+    first read or written, so that a user's registration comes after the plugins' and wins."""
+    global _plugins_loaded
+    if _plugins_loaded:
+        return
+    _plugins_loaded = True
+    for entry in sorted(importlib.metadata.entry_points(group=PLUGIN_GROUP), key=lambda e: e.name):
+        try:
+            entry.load()()
+        except Exception as error:  # a broken plugin must not break the env layer
+            warnings.warn(
+                f"the pe_env opponents plugin {entry.name!r} ({entry.value}) failed to load: "
+                f"{type(error).__name__}: {error}; its opponents are not registered",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+
+
+def _check_factory(factory: Factory | str | None, what: str) -> None:
+    if factory is None or callable(factory):
+        return
+    if not isinstance(factory, str) or factory.count(":") != 1:
+        raise ValueError(
+            f"{what} must be a callable, a 'module:attr' string or None, got {factory!r}"
+        )
 
 
 def register_opponent(
@@ -274,44 +299,68 @@ def register_opponent(
             (imported on first use, so registering costs nothing), or None if the name has no
             policy for that role.
     """
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"an opponent name must be a non-empty string, got {name!r}")
+    _load_plugins()
+    _register(name, pursuer_factory, evader_factory)
+
+
+def _register(
+    name: str, pursuer_factory: Factory | str | None, evader_factory: Factory | str | None
+) -> None:
+    if not isinstance(name, str) or not name or ":" in name:
+        raise ValueError(f"an opponent name must be a non-empty string without ':', got {name!r}")
     factories = {"pursuer": pursuer_factory, "evader": evader_factory}
     for role, factory in factories.items():
-        if factory is None or callable(factory):
-            continue
-        if not isinstance(factory, str) or factory.count(":") != 1:
-            raise ValueError(
-                f"the {role} factory of opponent {name!r} must be a callable, a 'module:attr' "
-                f"string or None, got {factory!r}"
-            )
+        _check_factory(factory, f"the {role} factory of opponent {name!r}")
     if pursuer_factory is None and evader_factory is None:
         raise ValueError(f"opponent {name!r} needs a policy for at least one role")
     _REGISTRY[name] = factories  # type: ignore[assignment]
 
 
+def register_opponent_scheme(scheme: str, factory: Factory | str) -> None:
+    """Make ``"scheme:argument"`` usable as an opponent: :func:`make_policy` calls
+    ``factory(argument, role, params, **kwargs)`` (a ``"module:attr"`` string is imported on
+    first use). ``training`` registers ``"ppo"`` (a stable-baselines3 checkpoint) and
+    ``"rllib"`` this way."""
+    _load_plugins()
+    if not isinstance(scheme, str) or not scheme.isidentifier():
+        raise ValueError(f"an opponent scheme must be an identifier, got {scheme!r}")
+    if factory is None:
+        raise ValueError(f"opponent scheme {scheme!r} needs a factory")
+    _check_factory(factory, f"the factory of opponent scheme {scheme!r}")
+    _SCHEMES[scheme] = factory
+
+
 def registered_opponents() -> list[str]:
     """The registered opponent names, sorted."""
+    _load_plugins()
     return sorted(_REGISTRY)
 
 
-def _resolve(name: str, role: Role, factory: Factory | str) -> Factory:
-    if callable(factory):
-        return factory
+def registered_opponent_schemes() -> list[str]:
+    """The registered ``"scheme:argument"`` schemes, sorted."""
+    _load_plugins()
+    return sorted(_SCHEMES)
+
+
+def _import(what: str, factory: str) -> Factory:
     module_name, attr = factory.split(":")
     try:
         module = importlib.import_module(module_name)
     except ImportError as error:
         raise ImportError(
-            f"opponent {name!r} ({role}) is {factory!r}, but module {module_name!r} could not be "
-            f"imported: {error}. Install or add that module, or pass a policy object instead."
+            f"{what} is {factory!r}, but module {module_name!r} could not be imported: {error}. "
+            f"Install or add that module, or pass a policy object instead."
         ) from error
     try:
-        resolved = getattr(module, attr)
+        return getattr(module, attr)
     except AttributeError as error:
-        raise ImportError(
-            f"opponent {name!r} ({role}) is {factory!r}, but {module_name!r} has no {attr!r}"
-        ) from error
+        raise ImportError(f"{what} is {factory!r}, but {module_name!r} has no {attr!r}") from error
+
+
+def _resolve(name: str, role: Role, factory: Factory | str) -> Factory:
+    if callable(factory):
+        return factory
+    resolved = _import(f"opponent {name!r} ({role})", factory)
     _REGISTRY[name][role] = resolved
     return resolved
 
@@ -349,6 +398,21 @@ def make_policy(
                 f"the {role}"
             )
         return name_or_policy
+    _load_plugins()
+    scheme, colon, argument = name_or_policy.partition(":")
+    if colon and name_or_policy not in _REGISTRY:
+        if scheme not in _SCHEMES:
+            raise ValueError(
+                f"unknown opponent scheme {scheme!r} in {name_or_policy!r}: registered schemes are "
+                f"{', '.join(registered_opponent_schemes()) or 'none'} (add one with "
+                f"pe_env.register_opponent_scheme)"
+            )
+        make = _SCHEMES[scheme]
+        if not callable(make):
+            make = _SCHEMES[scheme] = _import(f"opponent scheme {scheme!r}", make)
+        if "dt" in kwargs and not _accepts(make, "dt"):
+            kwargs = {key: value for key, value in kwargs.items() if key != "dt"}
+        return make(argument, role, params, **kwargs)
     if name_or_policy not in _REGISTRY:
         raise ValueError(
             f"unknown opponent {name_or_policy!r}: registered names are "
@@ -379,36 +443,5 @@ def _accepts(factory: Factory, keyword: str) -> bool:
     )
 
 
-register_opponent("random", RandomPolicy, RandomPolicy)
-register_opponent("straight", StraightPolicy, StraightPolicy)
-register_opponent("nash", "baselines.policies:NashPursuer", "baselines.policies:NashEvader")
-register_opponent(
-    "nash_open_loop",
-    "baselines.policies:NashPursuerOpenLoop",
-    "baselines.policies:NashEvaderOpenLoop",
-)
-register_opponent(
-    "nash_paper", "baselines.policies:PaperNashPursuer", "baselines.policies:NashEvader"
-)
-register_opponent("nash_governed", "baselines.policies:GovernedNashPursuer", None)
-register_opponent(
-    "nash_paper_open_loop",
-    "baselines.policies:NashPursuerOpenLoop",
-    "baselines.policies:NashEvaderOpenLoop",
-)
-register_opponent("pure_pursuit", "baselines.policies:PurePursuit", None)
-register_opponent("pure_evasion", None, "baselines.policies:PureEvasion")
-register_opponent("side_step", None, "baselines.policies:SideStepEvader")
-register_opponent("guidance", "baselines.guidance:InterceptGuidance", None)
-register_opponent(
-    "intercept",
-    "baselines.line_policies:LineInterceptPursuer",
-    "baselines.line_policies:StraightLineEvader",
-)
-register_opponent(
-    "straight_line_open_loop",
-    "baselines.line_policies:StraightLinePursuerOpenLoop",
-    "baselines.line_policies:StraightLineEvaderOpenLoop",
-)
-register_opponent("hji", "baselines.hji:HJIPursuer", "baselines.hji:HJIEvader")
-register_opponent("expert", "baselines.experts:ExpertPursuer", "baselines.experts:ExpertEvader")
+_register("random", RandomPolicy, RandomPolicy)
+_register("straight", StraightPolicy, StraightPolicy)

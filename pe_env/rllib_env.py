@@ -25,13 +25,17 @@ passes as ``EnvContext``):
   ``"features"``: :func:`game_features` of it, the fixed scaling the SB3 agents use
   (``training.common.GameFeatures``), 7 floats.
 * ``params``: a :class:`pe_env.GameParams` or a dict of its fields.
-* ``shaping``: ``"nash_table"`` (the trainer's default potential, ``training.common``) or None;
-  a callable is passed to the parallel env as ``reward_shaping``.
+* ``shaping``: None, a potential ``Φ(state) -> float`` passed to the parallel env as
+  ``reward_shaping``, or a ``"module:attr"`` string naming a factory ``(params) -> Φ``, imported
+  and called once per game and process (a JSON-able config for remote runners;
+  :mod:`training.rllib` passes ``"training.common:nash_table_state_potential"`` for its
+  ``nash_table`` setting).
 """
 
 from __future__ import annotations
 
 import functools
+import importlib
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -110,12 +114,18 @@ def feature_space(raw: gym.spaces.Box) -> gym.spaces.Box:
     )
 
 
-@functools.lru_cache(maxsize=4)
-def _nash_table(params: GameParams) -> Any:
-    """One table per game and process (a runner's envs share it; it is read-only)."""
-    from training.common import NashValueTable
-
-    return NashValueTable(params)
+@functools.lru_cache(maxsize=8)
+def _named_potential(spec: str, params: GameParams) -> Any:
+    """A ``"module:attr"`` potential factory's potential, one per game and process (a runner's
+    envs share it)."""
+    module_name, _, attr = spec.partition(":")
+    try:
+        factory = getattr(importlib.import_module(module_name), attr)
+    except (ImportError, AttributeError) as error:
+        raise ValueError(
+            f"shaping {spec!r} names no importable potential factory: {error}"
+        ) from error
+    return factory(params)
 
 
 def _shaping(spec: Any, params: GameParams) -> Any:
@@ -123,14 +133,12 @@ def _shaping(spec: Any, params: GameParams) -> Any:
         return None
     if callable(spec):
         return spec
-    if spec == "nash_table":
-        table = _nash_table(params)
-
-        def potential(state: npt.NDArray[np.float64]) -> float:
-            return -float(table(state)[0])
-
-        return potential
-    raise ValueError(f"shaping must be None, 'none', 'nash_table' or a callable, got {spec!r}")
+    if isinstance(spec, str) and spec.count(":") == 1:
+        return _named_potential(spec, params)
+    raise ValueError(
+        f"shaping must be None, 'none', a callable potential or a 'module:attr' factory "
+        f"(params) -> potential, got {spec!r}"
+    )
 
 
 class PursuitEvasionMultiAgentEnv(MultiAgentEnv):

@@ -101,11 +101,12 @@ def test_a_truncated_episode_ends_at_max_time_exactly():
 def test_the_opponent_tables_list_every_registered_name():
     from pathlib import Path
 
-    import pe_env.policy
+    import baselines.opponents
+    import pe_env
 
     readme = (Path(__file__).parents[1] / "README.md").read_text()
     for name in pe_env.registered_opponents():
-        assert f'``"{name}"``' in pe_env.policy.__doc__, name
+        assert f'``"{name}"``' in baselines.opponents.__doc__, name
         assert f'`"{name}"`' in readme, name
 
 

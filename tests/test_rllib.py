@@ -28,6 +28,7 @@ from pe_env.policy import make_policy  # noqa: E402
 from pe_env.rllib_env import PursuitEvasionMultiAgentEnv, game_features  # noqa: E402
 from training import rllib as trainer  # noqa: E402
 from training.common import CheckpointError, make_opponent, play_batch, policy_name  # noqa: E402
+from training.rllib import NASH_TABLE_POTENTIAL  # noqa: E402
 from training.rllib_policy import RLlibPolicy  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -70,7 +71,7 @@ def both_run(ray_cluster, tmp_path_factory):
     "config",
     [
         {},
-        {"observation": "features", "shaping": "nash_table", "dt": 0.05},
+        {"observation": "features", "shaping": NASH_TABLE_POTENTIAL, "dt": 0.05},
         {"opponents": {"evader": "nash"}},
         {"opponents": {"pursuer": "pure_pursuit"}, "observation": "features"},
     ],
@@ -135,13 +136,13 @@ def test_adapter_equals_the_parallel_env_step_for_step():
 def test_adapter_features_shaping_and_opponents_are_the_parallel_envs():
     """``observation: features`` is game_features of the parallel env's observation; shaping is
     the parallel env's with the same potential; an opponent plays on the raw state."""
-    from pe_env.rllib_env import _nash_table
+    from training.common import NashValueTable
 
     params = GameParams()
-    table = _nash_table(params)
+    table = NashValueTable(params)
     kwargs = {"dt": 0.05, "max_time": 5.0}
     env = PursuitEvasionMultiAgentEnv(
-        kwargs, observation="features", shaping="nash_table", opponents={"evader": "nash"}
+        kwargs, observation="features", shaping=NASH_TABLE_POTENTIAL, opponents={"evader": "nash"}
     )
     ref = parallel_env(reward_shaping=lambda s: -float(table(s)[0]), **kwargs)  # the same potential
     opponent = make_policy("nash", "evader", params, dt=0.05)

@@ -170,6 +170,17 @@ class NashValueTable:
         return out
 
 
+def nash_table_state_potential(params: GameParams) -> Callable[[FloatArray], float]:
+    """``Φ(s) = -V(s)`` of one (6,) state from a :class:`NashValueTable` (the parallel env's and
+    the RLlib adapter's ``reward_shaping``)."""
+    table = NashValueTable(params)
+
+    def potential(state: FloatArray) -> float:
+        return -float(table(state)[0])
+
+    return potential
+
+
 def nash_table_potential(params: GameParams) -> Callable[[FloatArray], FloatArray]:
     """``Φ(s) = -V(s)`` with ``V`` from a :class:`NashValueTable` (the fast default shaping)."""
     table = NashValueTable(params)
@@ -302,17 +313,15 @@ class PPOPolicy:
 
 
 def make_opponent(spec: str | Policy, role: str, params: GameParams, dt: float) -> Policy:
-    """A policy for ``role`` from a registered name, a ``.zip`` PPO checkpoint path (optionally
-    written ``ppo:<path>``), an RLlib checkpoint of :mod:`training.rllib` (``rllib:<dir>``, or the
-    directory; needs the ``rllib`` extra), or a policy object (returned as is)."""
-    if isinstance(spec, str):
-        path = spec.removeprefix("ppo:")
-        if spec.startswith("ppo:") or path.endswith(".zip"):
-            return PPOPolicy(path, role)
-        if _is_rllib_spec(spec):
-            from training.rllib_policy import RLlibPolicy
-
-            return RLlibPolicy(spec, role)
+    """A policy for ``role`` from a registered name, a ``.zip`` PPO checkpoint path (or
+    ``ppo:<path>``), an RLlib checkpoint of :mod:`training.rllib` (``rllib:<dir>``, or the
+    directory; needs the ``rllib`` extra), or a policy object (returned as is). The schemes are
+    the registry's (:mod:`training.opponents`); a bare path is given its scheme here."""
+    if isinstance(spec, str) and ":" not in spec:
+        if spec.endswith(".zip"):
+            spec = f"ppo:{spec}"
+        elif _is_rllib_spec(spec):
+            spec = f"rllib:{spec}"
     return make_policy(spec, role, params, dt=dt)  # type: ignore[arg-type]
 
 

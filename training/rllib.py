@@ -52,6 +52,8 @@ ENTRIES = ("both", "pursuer", "evader")
 OTHER = {"pursuer": "evader", "evader": "pursuer"}
 METADATA = "pe_env.json"
 CHECKPOINT_PREFIX = "iter_"
+NASH_TABLE_POTENTIAL = "training.common:nash_table_state_potential"
+"""The adapter's ``shaping`` for the setting ``env.shaping: nash_table``."""
 KNOWN_KEYS = {
     "opponent", "n_timesteps", "env", "model", "ppo", "env_runners", "learners", "checkpoint",
 }  # fmt: skip
@@ -118,6 +120,8 @@ def env_config(config: dict[str, Any]) -> dict[str, Any]:
     env["params"] = dict(env.get("params") or {})
     if env.get("shaping", "none") != "none":
         env["shaping_gamma"] = float(config["ppo"].get("gamma", 0.99))
+    if env.get("shaping") == "nash_table":
+        env["shaping"] = NASH_TABLE_POTENTIAL
     if len(config["roles"]) == 1:
         env["opponents"] = {OTHER[config["roles"][0]]: config["opponent"]}
     return env

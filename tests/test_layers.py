@@ -1,0 +1,87 @@
+"""The layers point down only: ``pe_env`` <- ``baselines`` <- ``training``.
+
+Every module of a layer is read (imports at any depth, ``importlib.import_module`` of a literal
+and ``"module:attr"`` strings, which the opponent registry imports) and may name only its own
+layer and those below. The upper layers reach the env layer's registry through the
+``pe_env.opponents`` entry points, which ``pyproject.toml`` declares.
+"""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+import tomllib
+
+ROOT = Path(__file__).resolve().parents[1]
+LAYERS = ("pe_env", "baselines", "training")
+FACTORY = re.compile(r"^(pe_env|baselines|training)(\.\w+)*:\w+$")
+
+
+def _named_packages(path: Path) -> set[tuple[str, int]]:
+    """The top-level packages of this project that ``path`` names, with the line."""
+    names: set[tuple[str, int]] = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            names.update((alias.name.split(".")[0], node.lineno) for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add((node.module.split(".")[0], node.lineno))
+        elif (
+            isinstance(node, ast.Call)
+            and getattr(node.func, "attr", getattr(node.func, "id", None)) == "import_module"
+            and node.args
+            and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[0].value, str)
+        ):
+            names.add((node.args[0].value.split(".")[0], node.lineno))
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+            if FACTORY.match(node.value):
+                names.add((node.value.split(".")[0].split(":")[0], node.lineno))
+    return {(name, line) for name, line in names if name in LAYERS}
+
+
+def _modules(layer: str) -> list[Path]:
+    return sorted((ROOT / layer).rglob("*.py"))
+
+
+@pytest.mark.parametrize("layer", LAYERS)
+def test_a_layer_names_no_layer_above_it(layer):
+    above = set(LAYERS[LAYERS.index(layer) + 1 :])
+    upward = [
+        f"{path.relative_to(ROOT)}:{line} names {name}"
+        for path in _modules(layer)
+        for name, line in sorted(_named_packages(path))
+        if name in above
+    ]
+    assert _modules(layer), layer
+    assert not upward, "\n".join(upward)
+
+
+def test_the_reader_sees_an_upward_import(tmp_path):
+    """The check can fail: a lazy import inside a function, an import_module of a literal and
+    a registry string are all seen."""
+    source = tmp_path / "m.py"
+    source.write_text(
+        "import importlib\n"
+        "def f():\n"
+        "    from training.common import PPOPolicy\n"
+        "    importlib.import_module('baselines.nash')\n"
+        "OPPONENT = 'baselines.policies:NashPursuer'\n"
+    )
+    assert {name for name, _ in _named_packages(source)} == {"training", "baselines"}
+
+
+def test_the_upper_layers_register_their_opponents_through_entry_points():
+    import importlib.metadata
+
+    import pe_env
+
+    declared = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["entry-points"]
+    plugins = declared["pe_env.opponents"]
+    assert set(plugins) == {"baselines", "training"}
+    installed = {e.name: e.value for e in importlib.metadata.entry_points(group="pe_env.opponents")}
+    assert installed == plugins  # the installed metadata is this pyproject's
+    assert "expert" in pe_env.registered_opponents()
+    assert {"ppo", "rllib"} <= set(pe_env.policy.registered_opponent_schemes())
