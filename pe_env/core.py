@@ -538,7 +538,9 @@ def episode_time(
     ``steps * dt``, or on the capture step ``(steps - 1) * dt + elapsed``. Products, not a running
     sum of ``dt``: a truncated episode of 6000 steps of 0.01 s ends at 60.0 exactly, and the
     capture time carries two roundings whatever its length."""
-    if np.ndim(steps) == 0 and np.ndim(elapsed) == 0 and np.ndim(captured) == 0:
+    if (type(captured) is bool and type(steps) is int) or (
+        np.ndim(steps) == 0 and np.ndim(elapsed) == 0 and np.ndim(captured) == 0
+    ):
         return (steps - 1) * dt + elapsed if captured else steps * dt
     elapsed = np.asarray(elapsed, dtype=np.float64)
     steps = np.asarray(steps)
@@ -562,7 +564,7 @@ def step_cost(
     :func:`episode_time` and ``clock`` the running sum of the earlier steps' charges. So the
     rewards summed in order give exactly ``-time`` (``clock`` and ``time`` are within a step of
     each other: the difference is exact, and so is the sum it completes)."""
-    if np.ndim(time) == 0 and np.ndim(final) == 0:
+    if type(final) is bool or (np.ndim(time) == 0 and np.ndim(final) == 0):
         return time - clock if final else elapsed
     if not np.any(final):  # the usual step: every row charges its elapsed time
         return elapsed

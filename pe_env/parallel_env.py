@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 
@@ -13,8 +12,8 @@ from gymnasium import logger, spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from pe_env import core
-from pe_env.params import SCENARIOS, GameParams, Scenario
+from pe_env import core, game
+from pe_env.params import GameParams, Scenario
 
 __all__ = ["RESET_OPTIONS", "PursuitEvasionParallelEnv", "parallel_env"]
 
@@ -168,88 +167,54 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         shaping_gamma: float = 1.0,
         render_mode: str | None = None,
     ) -> None:
-        if params is None:
-            params = GameParams()
-        if not isinstance(params, GameParams):
-            raise TypeError(f"params must be a pe_env.GameParams, got {params!r}")
-        self.scenario = None if scenario is None else _scenario(scenario)
-        if self.scenario is not None:
-            params = self.scenario.params.replace(capture_radius=params.capture_radius)
-        core.check_playable(params)
-        for name, value in (("dt", dt), ("max_time", max_time)):
-            if not (_is_real(value) and np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-        core.check_dt(dt, params)
-        low, high = np.asarray(initial_distance, dtype=np.float64).reshape(2)
-        if not (np.isfinite(high) and params.capture_radius < low <= high):
-            raise ValueError(
-                f"initial_distance must be (low, high) with capture_radius "
-                f"({params.capture_radius}) < low <= high, got {initial_distance!r}"
-            )
-        if not (_is_real(capture_bonus) and np.isfinite(capture_bonus)):
-            raise ValueError(f"capture_bonus must be finite, got {capture_bonus!r}")
-        if reward_shaping is not None and not callable(reward_shaping):
-            raise TypeError(
-                f"reward_shaping must be a callable Φ(state) or None, got {reward_shaping!r}"
-            )
-        if not (_is_real(shaping_gamma) and 0.0 < shaping_gamma <= 1.0):
-            raise ValueError(f"shaping_gamma must be in (0, 1], got {shaping_gamma!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, got "
                 f"{render_mode!r}"
             )
-
-        self._base_params = params
-        self.params = params
-        self.dt = float(dt)
-        self.max_time = float(max_time)
-        self.max_steps = core.horizon_steps(self.dt, self.max_time)
-        self.horizon = self.max_steps * self.dt
-        self.initial_distance = (float(low), float(high))
-        farthest_start = float(high)
-        if self.scenario is not None:
-            start = self.scenario.initial_state
-            farthest_start = max(high, float(np.hypot(*(start[4:6] - start[0:2]))))
-        default_bound = core.default_max_distance(params, self.horizon, farthest_start)
-        if max_distance is None:
-            max_distance = default_bound
-        elif not (_is_real(max_distance) and default_bound <= max_distance < np.inf):
-            raise ValueError(
-                f"max_distance must be at least {default_bound:.6g} (the farthest the default "
-                f"initial states can drift apart by the time limit), got {max_distance!r}"
-            )
-        self.max_distance = float(max_distance)
-        self.capture_bonus = float(capture_bonus)
-        self.reward_shaping = reward_shaping
-        self.shaping_gamma = float(shaping_gamma)
+        spec = game.EpisodeSpec.make(
+            params,
+            scenario=scenario,
+            dt=dt,
+            max_time=max_time,
+            initial_distance=initial_distance,
+            max_distance=max_distance,
+            capture_bonus=capture_bonus,
+            reward_shaping=reward_shaping,
+            shaping_gamma=shaping_gamma,
+        )
+        self.spec = spec
+        self.scenario = spec.scenario
+        self._base_params = spec.params
+        self.params = spec.params
+        self.dt = spec.dt
+        self.max_time = spec.max_time
+        self.max_steps = spec.max_steps
+        self.horizon = spec.horizon
+        self.initial_distance = spec.initial_distance
+        self.max_distance = spec.max_distance
+        self.capture_bonus = spec.capture_bonus
+        self.reward_shaping = spec.reward_shaping
+        self.shaping_gamma = spec.shaping_gamma
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.dt))}
 
         self.possible_agents = list(core.AGENTS)
         self.agents: list[str] = []
-        low_obs, high_obs = core.observation_bounds(params, self.max_distance)
-        self._observation_spaces = {
-            agent: spaces.Box(low_obs, high_obs, dtype=np.float32) for agent in core.AGENTS
-        }
-        self._action_spaces = {
-            agent: spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32) for agent in core.AGENTS
-        }
-        speed = params.pursuer_max_speed
+        observation_space = spec.observation_space()
+        self._observation_spaces = {agent: observation_space for agent in core.AGENTS}
+        self._action_spaces = {agent: spec.action_space() for agent in core.AGENTS}
+        speed = spec.params.pursuer_max_speed
         self.state_space = spaces.Box(
             np.array([-np.inf, -np.inf, -speed, -speed, -np.inf, -np.inf]),
             np.array([np.inf, np.inf, speed, speed, np.inf, np.inf]),
             dtype=np.float64,
         )
 
-        self._obs_low, self._obs_high = low_obs.tolist(), high_obs.tolist()
+        self._obs_low = observation_space.low.tolist()
+        self._obs_high = observation_space.high.tolist()
         self._np_random: np.random.Generator | None = None
-        self._state: core.State | None = None
-        self._steps = 0
-        self._clock = 0.0  # the running sum of the steps' charges (core.step_cost)
-        self._time = 0.0
-        self._capture_time: float | None = None
-        self._potential = 0.0
+        self._game: game.GameState | None = None
         self._renderer: Any = None
         if render_mode is not None:
             from pe_env.render import Renderer
@@ -291,7 +256,7 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         if self.scenario is not None:
             state = self.scenario.initial_state
         if options.get("scenario") is not None:
-            scenario = _scenario(options["scenario"])
+            scenario = game.scenario_named(options["scenario"])
             params = scenario.params.replace(capture_radius=self._base_params.capture_radius)
             if params.pursuer_max_speed > self._base_params.pursuer_max_speed:
                 raise ValueError(
@@ -309,12 +274,7 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         potential = self._phi(state)
 
         self.params = params
-        self._state = tuple(state.tolist())
-        self._steps = 0
-        self._clock = 0.0  # the running sum of the steps' charges (core.step_cost)
-        self._time = 0.0
-        self._capture_time = None
-        self._potential = potential
+        self._game = game.start(tuple(state.tolist()), potential)
         self.agents = list(core.AGENTS)
         if self._renderer is not None:
             self._renderer.reset(state)
@@ -335,7 +295,7 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         # The state is a tuple of Python floats and every check and formula runs on floats
         # (pe_env.core's scalar path): NumPy's per-call overhead would dominate a single game.
         if not self.agents:
-            if self._state is None:
+            if self._game is None:
                 raise RuntimeError("call reset() before step()")
             raise RuntimeError("the episode is over (capture or time limit): call reset()")
         if type(actions) is not dict or len(actions) != 2:
@@ -345,24 +305,18 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         pursuer_action = core.action_components(actions["pursuer"], "pursuer")
         evader_action = core.action_components(actions["evader"], "evader")
 
+        before = self._game
         next_state, captured, elapsed = core.transition_one(
-            self._state, pursuer_action, evader_action, self.dt, self.params
+            before.state, pursuer_action, evader_action, self.dt, self.params
         )
-        self._steps += 1
-        time = float(core.episode_time(self._steps, elapsed, captured, self.dt))
-        truncated = core.is_truncated(self._steps, captured, self.max_steps)
-        paid = float(core.step_cost(time, self._clock, elapsed, captured or truncated))
-        reward = core.pursuer_reward(paid, captured, self.capture_bonus)
-        if self.reward_shaping is not None:
-            potential = 0.0 if captured else self._phi(next_state)
-            reward = reward + core.shaping_reward(self._potential, potential, self.shaping_gamma)
-            self._potential = potential
-
-        self._state = next_state
-        self._clock += paid
-        self._time = time
-        if captured:
-            self._capture_time = self._time
+        potential = 0.0
+        if self.reward_shaping is not None and not captured:
+            potential = self._phi(next_state)
+        after = self._game = game.advance(
+            before, next_state, captured, elapsed, self.spec, potential
+        )
+        reward = game.reward(before, after, self.spec)
+        truncated = game.truncated(after, self.spec)
         if captured or truncated:
             self.agents = []
         if self._renderer is not None:
@@ -379,9 +333,9 @@ class PursuitEvasionParallelEnv(ParallelEnv):
 
     def state(self) -> FloatArray:
         """The raw state ``(xP, yP, vPx, vPy, xE, yE)``, a float64 (6,) copy."""
-        if self._state is None:
+        if self._game is None:
             raise RuntimeError("call reset() before state()")
-        return np.array(self._state)
+        return np.array(self._game.state)
 
     def render(self) -> npt.NDArray[np.uint8] | None:
         """An RGB frame (H, W, 3) uint8 in ``"rgb_array"`` mode; draws the window in ``"human"``."""
@@ -391,10 +345,13 @@ class PursuitEvasionParallelEnv(ParallelEnv):
                 "'human' to the constructor"
             )
             return None
-        if self._state is None:
+        if self._game is None:
             raise RuntimeError("call reset() before render()")
         return self._renderer.render(
-            np.array(self._state), self.params, self._time, self._capture_time
+            np.array(self._game.state),
+            self.params,
+            self._game.time,
+            game.info(self._game)["capture_time"],
         )
 
     def close(self) -> None:
@@ -413,17 +370,14 @@ class PursuitEvasionParallelEnv(ParallelEnv):
         return value
 
     def _observations(self) -> dict[str, npt.NDArray[np.float32]]:
-        assert self._state is not None
-        obs = core.observe_clipped(self._state, self._obs_low, self._obs_high)
+        assert self._game is not None
+        obs = game.observation(self._game, self._obs_low, self._obs_high)
         return {"pursuer": obs, "evader": obs.copy()}
 
     def _infos(self) -> dict[str, dict[str, Any]]:
-        time, capture_time = self._time, self._capture_time
-        captured = capture_time is not None
-        return {
-            "pursuer": {"time": time, "captured": captured, "capture_time": capture_time},
-            "evader": {"time": time, "captured": captured, "capture_time": capture_time},
-        }
+        assert self._game is not None
+        info = game.info(self._game)
+        return {"pursuer": info, "evader": dict(info)}
 
 
 def _check_agents(actions: Mapping[str, npt.ArrayLike]) -> None:
@@ -440,18 +394,6 @@ def _check_agents(actions: Mapping[str, npt.ArrayLike]) -> None:
     for agent in core.AGENTS:
         if agent not in actions:
             raise ValueError(f"no action for {agent}: step() needs one for each of {core.AGENTS}")
-
-
-def _is_real(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-def _scenario(scenario: str | Scenario) -> Scenario:
-    if isinstance(scenario, Scenario):
-        return scenario
-    if scenario not in SCENARIOS:
-        raise ValueError(f"unknown scenario {scenario!r}: choose one of {sorted(SCENARIOS)}")
-    return SCENARIOS[scenario]
 
 
 parallel_env = PursuitEvasionParallelEnv

@@ -17,7 +17,6 @@ automatic resets (``tests/test_vector_env.py``), for any deterministic opponent.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
@@ -28,10 +27,10 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from pe_env import core
+from pe_env import core, game
 from pe_env.params import GameParams, env_default_params
-from pe_env.policy import Policy
-from pe_env.role_env import _OTHER, Role, RoleEnv
+from pe_env.policy import Policy, make_policy
+from pe_env.role_env import _OTHER, Role
 
 # PursuitEvasionVecEnv (stable-baselines3) is made on first access (SB3 is an optional dependency).
 __all__ = [
@@ -50,8 +49,8 @@ class GameBatch:
     """``num_envs`` independent games of one role against one batched opponent, in arrays.
 
     The engine of both vector envs; it knows nothing of their auto-reset conventions. Arguments
-    are those of :class:`pe_env.role_env.RoleEnv` (validated by building one, whose parallel env
-    and opponent this batch then uses), except:
+    are those of :class:`pe_env.role_env.RoleEnv` (validated by
+    :meth:`pe_env.game.EpisodeSpec.make`; the episode's rules are :mod:`pe_env.game`'s), except:
 
     * ``opponent``: a registered name, built once for the batch, or a :class:`pe_env.Policy`
       object whose ``act`` maps ``(N, 6)`` raw states to ``(N, 2)`` actions and whose
@@ -64,6 +63,8 @@ class GameBatch:
       batch with ``scenario=`` instead: one set of bounds for every env).
 
     Attributes:
+        spec: the :class:`pe_env.game.EpisodeSpec`.
+        game: the batched :class:`pe_env.game.GameState`, whose fields the following read.
         states: (N, 6) float64 raw states (read-only views are handed to the opponent).
         steps: (N,) int64 steps played in each env's episode.
         time: (N,) float64 episode time (the capture time once captured).
@@ -89,38 +90,66 @@ class GameBatch:
                 "the vector envs do not render: build a pe_env.RoleEnv with render_mode to "
                 "watch a game"
             )
-        template = RoleEnv(role, opponent, opponent_kwargs=opponent_kwargs, **env_kwargs)
-        penv = template.parallel_env
+        if role not in _OTHER:
+            raise ValueError(f"role must be 'pursuer' or 'evader', got {role!r}")
+        spec = game.EpisodeSpec.make(**env_kwargs)
+        self.spec = spec
         self.num_envs = int(num_envs)
         self.role: Role = role
         self.opponent_role: Role = _OTHER[role]
-        self.opponent: Policy = template.opponent
-        self.params = penv.params
-        self.scenario = penv.scenario
-        self.dt = penv.dt
-        self.max_time = penv.max_time
-        self.max_steps = penv.max_steps
-        self.horizon = penv.horizon
-        self.initial_distance = penv.initial_distance
-        self.max_distance = penv.max_distance
-        self.capture_bonus = penv.capture_bonus
-        self.reward_shaping = penv.reward_shaping
-        self.shaping_gamma = penv.shaping_gamma
+        self.opponent: Policy = make_policy(
+            opponent, self.opponent_role, spec.params, dt=spec.dt, **dict(opponent_kwargs or {})
+        )
+        self.params = spec.params
+        self.scenario = spec.scenario
+        self.dt = spec.dt
+        self.max_time = spec.max_time
+        self.max_steps = spec.max_steps
+        self.horizon = spec.horizon
+        self.initial_distance = spec.initial_distance
+        self.max_distance = spec.max_distance
+        self.capture_bonus = spec.capture_bonus
+        self.reward_shaping = spec.reward_shaping
+        self.shaping_gamma = spec.shaping_gamma
         if self.reward_shaping is not None:
             self._probe_potential()
         self.render_mode = None
-        self.observation_space = template.observation_space
-        self.action_space = template.action_space
+        self.observation_space = spec.observation_space()
+        self.action_space = spec.action_space()
         self._obs_low = self.observation_space.low
         self._obs_high = self.observation_space.high
-        n = self.num_envs
-        self.states = np.zeros((n, 6))
-        self.steps = np.zeros(n, dtype=np.int64)
-        self.time = np.zeros(n)
-        self.clock = np.zeros(n)  # the running sum of the steps' charges (core.step_cost)
-        self.capture_time = np.full(n, np.nan)
-        self.potentials = np.zeros(n)
-        self._rngs: list[np.random.Generator | None] = [None] * n
+        self.game: game.GameState = game.start(np.zeros((self.num_envs, 6)))
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+
+    @property
+    def states(self) -> FloatArray:
+        """(N, 6) float64 raw states."""
+        return self.game.state
+
+    @property
+    def steps(self) -> npt.NDArray[np.int64]:
+        """(N,) int64 steps played in each env's episode."""
+        return self.game.steps
+
+    @property
+    def time(self) -> FloatArray:
+        """(N,) float64 episode time (the capture time once captured)."""
+        return self.game.time
+
+    @property
+    def clock(self) -> FloatArray:
+        """(N,) float64 running sum of the steps' charges."""
+        return self.game.clock
+
+    @property
+    def capture_time(self) -> FloatArray:
+        """(N,) float64 capture time, NaN before capture."""
+        return self.game.capture_time
+
+    @property
+    def potentials(self) -> FloatArray:
+        """(N,) float64 ``Φ`` of the current states (0 without shaping)."""
+        return self.game.potential
 
     # ---- randomness ---------------------------------------------------------------------------
 
@@ -186,13 +215,7 @@ class GameBatch:
         states = core.validate_states(
             states, index.size, self.params, self.max_distance, self.horizon
         )
-        potentials = self._phi(states)
-        self.states[index] = states
-        self.steps[index] = 0
-        self.time[index] = 0.0
-        self.clock[index] = 0.0
-        self.capture_time[index] = np.nan
-        self.potentials[index] = potentials
+        game.restart_rows(self.game, index, states, self._phi(states))
         if rows is None:
             self.opponent.reset(self._read_only(self.states))
         else:
@@ -218,36 +241,26 @@ class GameBatch:
             result = core.transition(self.states, actions, opponent_actions, self.dt, self.params)
         else:
             result = core.transition(self.states, opponent_actions, actions, self.dt, self.params)
-        captured, elapsed = result.captured, result.elapsed
-        self.steps += 1
-        self.time = core.episode_time(self.steps, elapsed, captured, self.dt)
-        truncated = core.is_truncated(self.steps, captured, self.max_steps)
-        paid = core.step_cost(self.time, self.clock, elapsed, captured | truncated)
-        self.clock += paid
-        reward = core.pursuer_reward(paid, captured, self.capture_bonus)
+        potentials = 0.0
         if self.reward_shaping is not None:
-            potentials = np.where(captured, 0.0, self._phi(result.state))
-            reward = reward + core.shaping_reward(self.potentials, potentials, self.shaping_gamma)
-            self.potentials = potentials
-        self.states = result.state
-        if captured.any():
-            rows = captured.nonzero()[0]
-            self.capture_time[rows] = self.time[rows]
-        return (reward if self.role == "pursuer" else -reward), captured, truncated
+            potentials = self._phi(result.state)
+        before = self.game
+        after = self.game = game.advance(
+            before, result.state, result.captured, result.elapsed, self.spec, potentials
+        )
+        reward = game.reward(before, after, self.spec)
+        truncated = game.truncated(after, self.spec)
+        # a copy: a reset of the ended rows restarts the game's arrays in place
+        terminated = after.captured.copy()
+        return (reward if self.role == "pursuer" else -reward), terminated, truncated
 
     def observations(self) -> npt.NDArray[np.float32]:
         """(N, 4) float32 observations of the current states, as the role envs return them."""
-        return core.observe_clipped(self.states, self._obs_low, self._obs_high)
+        return game.observation(self.game, self._obs_low, self._obs_high)
 
     def infos(self, rows: npt.NDArray[np.intp] | None = None) -> list[dict[str, Any]]:
         """The role envs' info dicts (``time``, ``captured``, ``capture_time``) of ``rows``."""
-        index = slice(None) if rows is None else rows
-        time = self.time[index].tolist()
-        capture_time = self.capture_time[index].tolist()
-        return [
-            {"time": t, "captured": not math.isnan(c), "capture_time": None if math.isnan(c) else c}
-            for t, c in zip(time, capture_time, strict=True)
-        ]
+        return game.infos(self.game, rows)
 
     def _phi(self, states: FloatArray) -> FloatArray:
         if self.reward_shaping is None:
@@ -488,18 +501,12 @@ class PursuitEvasionVectorEnv(gym.vector.VectorEnv):
         return games.observations(), rewards, terminated, truncated, infos
 
     def _infos(self, mask: BoolArray | None = None) -> dict[str, Any]:
-        games = self.games
         if mask is None:
             mask = np.ones(self.num_envs, dtype=bool)
-        captured = ~np.isnan(games.capture_time)
-        return {
-            "time": games.time.copy(),
-            "_time": mask,
-            "captured": captured,
-            "_captured": mask,
-            "capture_time": games.capture_time.copy(),
-            "_capture_time": mask,
-        }
+        infos = game.batch_info(self.games.game)
+        for key in list(infos):
+            infos[f"_{key}"] = mask
+        return infos
 
     def close_extras(self, **kwargs: Any) -> None:
         """Nothing to release."""

@@ -243,10 +243,10 @@ def test_bad_actions_raise_naming_the_agent_and_change_nothing(actions, match):
     penv = parallel_env(params=PARAMS, dt=0.1)
     penv.reset(seed=0)
     penv.step({"pursuer": EAST, "evader": EAST})
-    before = (penv.state(), penv.agents[:], penv._time, penv._steps)
+    before = (penv.state(), penv.agents[:], penv._game.time, penv._game.steps)
     with pytest.raises(ValueError, match=match):
         penv.step(actions)
-    after = (penv.state(), penv.agents[:], penv._time, penv._steps)
+    after = (penv.state(), penv.agents[:], penv._game.time, penv._game.steps)
     assert same(after, before)
 
     reference = parallel_env(params=PARAMS, dt=0.1)
