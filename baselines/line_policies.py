@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from baselines.policies import NashPursuer, _heading_vector, _out
+from baselines.policies import NashPursuer, heading_vector, unbatched
 from baselines.straight_line import StraightLinePlan, intercept, plan_thrust, straight_line_value
 from pe_env.params import GameParams
 from pe_env.policy import as_state_batch, require_dt
@@ -88,7 +88,7 @@ class StraightLineEvader:
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
         heading = np.atleast_1d(straight_line_value(batch, self.params).evader_heading)
-        return _out(_heading_vector(heading), single)
+        return unbatched(heading_vector(heading), single)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.params})"
@@ -142,7 +142,7 @@ class StraightLinePursuerOpenLoop(_PlannedAtReset):
         plan, steps = self._planned(batch)
         thrust = plan_thrust(plan, steps * self.dt) / self.params.pursuer_max_accel
         steps += 1
-        return _out(thrust, single)
+        return unbatched(thrust, single)
 
 
 class StraightLineEvaderOpenLoop(_PlannedAtReset):
@@ -154,4 +154,4 @@ class StraightLineEvaderOpenLoop(_PlannedAtReset):
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
         plan, _ = self._planned(batch)
-        return _out(_heading_vector(np.atleast_1d(plan.evader_heading)), single)
+        return unbatched(heading_vector(np.atleast_1d(plan.evader_heading)), single)

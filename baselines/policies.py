@@ -44,7 +44,7 @@ import numpy.typing as npt
 
 from baselines.guarantee import guaranteed_capture_time, guaranteed_thrust, side_step_direction
 from baselines.intercept import first_reach
-from baselines.nash import solve, time_to_max_speed
+from baselines.nash import solve, time_to_cap_along
 from pe_env.params import GameParams
 from pe_env.policy import EvaderTracker, as_state_batch, require_dt
 
@@ -83,11 +83,11 @@ def limit_norm(vectors: FloatArray, limit: float) -> FloatArray:
     return vectors * np.minimum(1.0, limit / np.maximum(norm, 1e-300))[..., None]
 
 
-def _heading_vector(heading: FloatArray) -> FloatArray:
+def heading_vector(heading: FloatArray) -> FloatArray:
     return np.stack([np.cos(heading), np.sin(heading)], axis=-1)
 
 
-def _out(actions: FloatArray, single: bool) -> FloatArray:
+def unbatched(actions: FloatArray, single: bool) -> FloatArray:
     return actions[0] if single else actions
 
 
@@ -127,7 +127,7 @@ class _Stateless:
         return f"{type(self).__name__}({self.params})"
 
 
-def _bang_coast_thrust(
+def bang_coast_thrust(
     velocity: FloatArray, heading: FloatArray, params: GameParams, dt: float | None
 ) -> FloatArray:
     """Thrust (unit-disk action) that follows "full thrust along ``heading``, then coast".
@@ -138,13 +138,13 @@ def _bang_coast_thrust(
     velocity of the plan (the free phase is linear in the thrust) and a position within
     ``pursuer_max_accel * dt**2 / 8`` of it. With ``dt=None`` that step gets full thrust.
     """
-    t_cap = np.atleast_1d(time_to_max_speed(velocity, heading, params))
+    t_cap = np.atleast_1d(time_to_cap_along(velocity, heading, params))
     if dt is None:
         tolerance = _CAP_TIME_TOL * params.pursuer_max_speed / params.pursuer_max_accel
         scale = (t_cap > tolerance).astype(np.float64)
     else:
         scale = np.clip(t_cap / dt, 0.0, 1.0)
-    return _heading_vector(heading) * scale[:, None]
+    return heading_vector(heading) * scale[:, None]
 
 
 class PaperNashPursuer(_Stateless):
@@ -157,7 +157,7 @@ class PaperNashPursuer(_Stateless):
 
     Full thrust along ``theta_P*``; in case 2 full thrust until the plan has the pursuer at its top
     speed, then none (eq. (opst2): ``a_P* = 0`` when ``v_P = v̄_P``), the step that straddles the
-    cap handled as in :func:`_bang_coast_thrust` when ``dt`` (the env's control period) is given.
+    cap handled as in :func:`bang_coast_thrust` when ``dt`` (the env's control period) is given.
     """
 
     role = "pursuer"
@@ -166,13 +166,13 @@ class PaperNashPursuer(_Stateless):
         batch, single = as_state_batch(states)
         sol = solve(batch, self.plan_params)
         heading = np.atleast_1d(sol.pursuer_heading)
-        thrust = _heading_vector(heading)
+        thrust = heading_vector(heading)
         case2 = np.atleast_1d(sol.case) == 2
         if np.any(case2):
-            thrust[case2] = _bang_coast_thrust(
+            thrust[case2] = bang_coast_thrust(
                 batch[case2, 2:4], heading[case2], self.params, self.dt
             )
-        return _out(thrust, single)
+        return unbatched(thrust, single)
 
 
 class NashEvader(_Stateless):
@@ -183,7 +183,7 @@ class NashEvader(_Stateless):
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
         sol = solve(batch, self.plan_params)
-        return _out(_heading_vector(np.atleast_1d(sol.evader_heading)), single)
+        return unbatched(heading_vector(np.atleast_1d(sol.evader_heading)), single)
 
 
 class _OpenLoop(_Stateless):
@@ -226,7 +226,7 @@ class NashPursuerOpenLoop(_OpenLoop):
     thrust (coast straight at the cap), eqs. (ops1)/(opst2) evaluated once at the initial state.
     Whether the cap is reached is read from the state (eq. (tptp) along the planned heading), so a
     pursuer that starts at its cap with the plan thrusting against its velocity first slows down,
-    then coasts once it is back at the cap; see :func:`_bang_coast_thrust` for the straddling step.
+    then coasts once it is back at the cap; see :func:`bang_coast_thrust` for the straddling step.
     """
 
     role = "pursuer"
@@ -234,7 +234,7 @@ class NashPursuerOpenLoop(_OpenLoop):
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
         heading = self._plan_for(batch)
-        return _out(_bang_coast_thrust(batch[:, 2:4], heading, self.params, self.dt), single)
+        return unbatched(bang_coast_thrust(batch[:, 2:4], heading, self.params, self.dt), single)
 
 
 class NashEvaderOpenLoop(_OpenLoop):
@@ -244,7 +244,7 @@ class NashEvaderOpenLoop(_OpenLoop):
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
-        return _out(_heading_vector(self._plan_for(batch)), single)
+        return unbatched(heading_vector(self._plan_for(batch)), single)
 
 
 class PurePursuit(_Stateless):
@@ -254,7 +254,7 @@ class PurePursuit(_Stateless):
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
-        return _out(_unit(batch[:, 4:6] - batch[:, 0:2]), single)
+        return unbatched(_unit(batch[:, 4:6] - batch[:, 0:2]), single)
 
 
 class PureEvasion(_Stateless):
@@ -264,7 +264,7 @@ class PureEvasion(_Stateless):
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
-        return _out(_unit(batch[:, 4:6] - batch[:, 0:2]), single)
+        return unbatched(_unit(batch[:, 4:6] - batch[:, 0:2]), single)
 
 
 class SideStepEvader(_Stateless):
@@ -283,7 +283,7 @@ class SideStepEvader(_Stateless):
 
     def act(self, states: npt.ArrayLike) -> FloatArray:
         batch, single = as_state_batch(states)
-        return _out(side_step_direction(batch, self.params), single)
+        return unbatched(side_step_direction(batch, self.params), single)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -498,7 +498,7 @@ class NashPursuer:
             if len(sure):
                 thrust[sure] = guaranteed_thrust(batch[sure], p, deadline[sure])
         self._tracker.commanded(thrust)
-        return _out(thrust, single)
+        return unbatched(thrust, single)
 
     def _line_thrust(
         self, batch: FloatArray, known: npt.NDArray[np.bool_], course: FloatArray
@@ -510,7 +510,7 @@ class NashPursuer:
             heading[~known] = np.atleast_1d(solve(batch[~known], self.plan_params).pursuer_heading)
         if np.any(known):
             _, heading[known] = first_reach(batch[known], course, self.params)
-        return _bang_coast_thrust(batch[:, 2:4], heading, self.params, self.dt)
+        return bang_coast_thrust(batch[:, 2:4], heading, self.params, self.dt)
 
     def _govern(self, x: FloatArray, thrust: FloatArray, rows: npt.NDArray[np.intp]) -> FloatArray:
         """Where the closing speed exceeds :func:`approach_speed_limit`, the thrust that steers

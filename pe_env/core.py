@@ -35,8 +35,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from pe_env.dynamics import _Controls
-from pe_env.dynamics import _step as _dynamics_step
+from pe_env.dynamics import step_actions as dynamics_step_actions
 from pe_env.dynamics import step_one as dynamics_step_one
 from pe_env.params import GameParams
 
@@ -449,9 +448,7 @@ def transition(
     """Play one step of ``dt`` with actions held constant, for (N, 6) states and (N, 2) actions
     in the env's unit-disk convention (see the module docstring)."""
     # The projection (pe_env.dynamics.scaled_unit_disk) runs inside the step, block by block.
-    thrust = _Controls(pursuer_actions, params.pursuer_max_accel)
-    velocity = _Controls(evader_actions, params.evader_max_speed)
-    result = _dynamics_step(states, thrust, velocity, dt, params)
+    result = dynamics_step_actions(states, pursuer_actions, evader_actions, dt, params)
     captured = np.asarray(result.captured, dtype=bool)
     elapsed = np.full(captured.shape, float(dt))
     rows = captured.nonzero()[0] if captured.any() else None

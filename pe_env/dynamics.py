@@ -64,6 +64,7 @@ __all__ = [
     "pursuer_motion",
     "scaled_unit_disk",
     "step",
+    "step_actions",
     "step_one",
     "time_to_max_speed",
 ]
@@ -715,6 +716,21 @@ def step(
 
 def _prepare_step(state, u, w, dt):
     return _checked_batch(state, u.a.shape, w.a.shape, dt)
+
+
+def step_actions(
+    state: ArrayLike,
+    pursuer_actions: ArrayLike,
+    evader_actions: ArrayLike,
+    dt: ArrayLike,
+    params: GameParams,
+) -> StepResult:
+    """:func:`step` with the environments' actions: each projected onto the unit disk and
+    scaled (by ``ā_P`` for the thrust, ``v̄_E`` for the evader's velocity) inside the step,
+    block by block while the block is in cache (the same bits as projecting first)."""
+    thrust = _Controls(pursuer_actions, params.pursuer_max_accel)
+    velocity = _Controls(evader_actions, params.evader_max_speed)
+    return _step(state, thrust, velocity, dt, params)
 
 
 def _step(state, u, w, dt, params):

@@ -25,10 +25,11 @@ from baselines.nash import (
     intercept_time,
     pursuer_reachable_boundary,
     solve,
-    time_to_max_speed,
+    time_to_cap_along,
     value,
 )
 from baselines.numerics import quartic_roots_batch
+from pe_env.dynamics import time_to_max_speed
 from pe_env.params import SCENARIOS, GameParams
 from tests.bruteforce import bang_coast_position, brute_force_value
 
@@ -298,7 +299,7 @@ def _positions_at_value(states, params, sol):
 def _assert_case_labels(states, params, sol):
     """The case label: 1 iff the capture comes before the cap along θP*."""
     t = sol.capture_time
-    tcap = time_to_max_speed(states[:, 2:4], sol.pursuer_heading, params)
+    tcap = time_to_cap_along(states[:, 2:4], sol.pursuer_heading, params)
     tol = 1e-9 * params.pursuer_max_speed / params.pursuer_max_accel
     assert np.all((sol.case == 1) <= (t <= tcap + tol))
     assert np.all((sol.case == 2) <= (t >= tcap - tol))
@@ -316,7 +317,7 @@ def test_headings_meet_at_the_capture_point(index):
     _assert_case_labels(states, params, sol)
 
 
-def test_time_to_max_speed_is_eq_tptp():
+def test_time_to_cap_along_is_eq_tptp():
     p = P_FAST
     rng = np.random.default_rng(4)
     v, _ = _velocity(rng, 50, p.pursuer_max_speed * rng.uniform(0, 1, 50))
@@ -326,11 +327,19 @@ def test_time_to_max_speed_is_eq_tptp():
         np.sqrt(p.pursuer_max_speed**2 - (vx * np.sin(th) - vy * np.cos(th)) ** 2)
         - (vx * np.cos(th) + vy * np.sin(th))
     ) / p.pursuer_max_accel
-    np.testing.assert_allclose(time_to_max_speed(v, th, p), tptp, rtol=1e-12, atol=1e-12)
-    assert isinstance(time_to_max_speed([1.0, 0.0], 0.3, p), float)
+    np.testing.assert_allclose(time_to_cap_along(v, th, p), tptp, rtol=1e-12, atol=1e-12)
+    assert isinstance(time_to_cap_along([1.0, 0.0], 0.3, p), float)
     # On the cap, thrusting outward: no time left; inward: the speed dips and comes back.
-    assert time_to_max_speed([4.0, 0.0], 0.2, p) == 0.0
-    assert time_to_max_speed([4.0, 0.0], math.pi, p) == pytest.approx(8.0)
+    assert time_to_cap_along([4.0, 0.0], 0.2, p) == 0.0
+    assert time_to_cap_along([4.0, 0.0], math.pi, p) == pytest.approx(8.0)
+    # The env's time_to_max_speed (a thrust vector) is the same time, and the old name of this
+    # one warns.
+    thrust = p.pursuer_max_accel * np.stack([np.cos(th), np.sin(th)], axis=-1)
+    np.testing.assert_allclose(
+        time_to_max_speed(v, thrust, p.pursuer_max_speed), tptp, rtol=1e-12, atol=1e-12
+    )
+    with pytest.warns(DeprecationWarning, match="time_to_cap_along"):
+        assert nash.time_to_max_speed([1.0, 0.0], 0.3, p) == time_to_cap_along([1.0, 0.0], 0.3, p)
 
 
 def test_intercept_time_is_the_brute_force_first_hit():
@@ -654,7 +663,7 @@ def _smooth_states(params, n, seed):
     f = nash._nash_dynamics(x, params, sol)
     h = 1e-4
     fwd, bwd = solve(x + h * f, params), solve(x - h * f, params)
-    tcap = time_to_max_speed(x[:, 2:4], sol.pursuer_heading, params)
+    tcap = time_to_cap_along(x[:, 2:4], sol.pursuer_heading, params)
     # A supremum at a jump of T(θE) (a fold of the contact curve: the sup is a one-sided limit)
     # is not a smooth maximum: T drops next to the maximising heading on one side.
     near = [intercept_time(x, sol.evader_heading + s, params) for s in (-1e-6, 1e-6)]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from baselines.nash import solve, time_to_max_speed
+from baselines.nash import solve, time_to_cap_along
 from baselines.policies import (
     NashEvader,
     NashEvaderOpenLoop,
@@ -227,7 +227,7 @@ def test_first_reach_rows_are_independent_and_captured_rows_skip_the_search():
     a = PARAMS.pursuer_max_accel
     for i in range(2, 12):
         t, th = time[i], heading[i]
-        t_cap = min(t, time_to_max_speed(states[i, 2:4], th, PARAMS))
+        t_cap = min(t, time_to_cap_along(states[i, 2:4], th, PARAMS))
         centre = states[i, 0:2] + states[i, 2:4] * t
         reach = a * (t_cap * t - 0.5 * t_cap**2)
         point = states[i, 4:6] + velocity[i] * t
@@ -346,7 +346,7 @@ def _first_reach_by_full_scan(states, velocity, params, n_grid=20_000, n_bisect=
         c = states[:, None, 0:2] + states[:, None, 2:4] * t[..., None]
         q = states[:, None, 4:6] + velocity[:, None, :] * t[..., None] - c
         th = np.arctan2(q[..., 1], q[..., 0])
-        m = np.minimum(t, time_to_max_speed(states[:, None, 2:4], th, params))
+        m = np.minimum(t, time_to_cap_along(states[:, None, 2:4], th, params))
         return a * (m * t - 0.5 * m * m) >= np.hypot(q[..., 0], q[..., 1])
 
     dist = np.hypot(*(states[:, 4:6] - states[:, 0:2]).T)

@@ -132,6 +132,7 @@ processes load them from the cache.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -148,6 +149,7 @@ __all__ = [
     "intercept_time",
     "pursuer_reachable_boundary",
     "solve",
+    "time_to_cap_along",
     "time_to_max_speed",
     "value",
 ]
@@ -372,7 +374,7 @@ def intercept_time(
     return float(t[0]) if single and np.ndim(headings) == 0 else t
 
 
-def time_to_max_speed(
+def time_to_cap_along(
     velocity: npt.ArrayLike, heading: npt.ArrayLike, params: GameParams
 ) -> float | FloatArray:
     """Eq. (tptp): time for the pursuer to reach ``v̄_P`` under full thrust along ``heading``.
@@ -391,6 +393,20 @@ def time_to_max_speed(
     tcap = curve.time_to_cap(vel[..., 0], vel[..., 1], np.cos(th), np.sin(th))
     out = tcap * (params.pursuer_max_speed / params.pursuer_max_accel)
     return float(out) if np.ndim(out) == 0 else out
+
+
+def time_to_max_speed(
+    velocity: npt.ArrayLike, heading: npt.ArrayLike, params: GameParams
+) -> float | FloatArray:
+    """Deprecated alias of :func:`time_to_cap_along` (kept for one release; the name is
+    :func:`pe_env.dynamics.time_to_max_speed`'s, which takes a thrust vector)."""
+    warnings.warn(
+        "baselines.nash.time_to_max_speed is renamed time_to_cap_along (the env's "
+        "pe_env.dynamics.time_to_max_speed takes a thrust vector, not a heading)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return time_to_cap_along(velocity, heading, params)
 
 
 def pursuer_reachable_boundary(
@@ -413,7 +429,7 @@ def pursuer_reachable_boundary(
     x = np.asarray(state, dtype=np.float64).reshape(6)
     th = np.asarray(headings, dtype=np.float64)
     a = params.pursuer_max_accel
-    tcap = np.asarray(time_to_max_speed(x[2:4], th, params))
+    tcap = np.asarray(time_to_cap_along(x[2:4], th, params))
     m = np.minimum(t, tcap)
     gain = a * m * (t - 0.5 * m)
     return np.stack(
@@ -426,7 +442,7 @@ def _nash_dynamics(states, params, sol):
     x = np.asarray(states, dtype=np.float64).reshape(-1, 6)
     thp = np.atleast_1d(sol.pursuer_heading)
     the = np.atleast_1d(sol.evader_heading)
-    tcap = np.atleast_1d(time_to_max_speed(x[:, 2:4], thp, params))
+    tcap = np.atleast_1d(time_to_cap_along(x[:, 2:4], thp, params))
     # Full thrust until the cap (eq. (opst2): a* = ā while |v| < v̄), none on it.
     thrust = np.where(tcap > 1e-12 * params.pursuer_max_speed / params.pursuer_max_accel, 1.0, 0.0)
     f = np.empty_like(x)

@@ -15,7 +15,7 @@ def main(argv=None) -> None:
     if not args.compile:
         ap.print_help()
         return
-    from baselines.nash import intercept_time, solve, time_to_max_speed
+    from baselines.nash import intercept_time, solve, time_to_cap_along
     from pe_env.params import GameParams
 
     start = time.perf_counter()
@@ -24,7 +24,7 @@ def main(argv=None) -> None:
         params = GameParams(capture_radius=radius)
         solve(x, params)
         intercept_time(x, 0.3, params)
-    time_to_max_speed(x[:, 2:4], 0.1, GameParams())
+    time_to_cap_along(x[:, 2:4], 0.1, GameParams())
     print(f"baselines.nash kernels ready in {time.perf_counter() - start:.1f} s")
 
 
