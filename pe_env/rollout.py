@@ -7,7 +7,7 @@ Two loops over the one physics (:func:`pe_env.core.transition` and its scalar tw
 * :func:`batch_rollout` plays ``N`` games at once on ``(N, 6)`` arrays, calling each policy once
   per step on the whole batch. Closed-loop experiments with the Nash solver (a few ms per single
   state, ~20k states/s in a batch) must be batched; the closed-loop and exploitability studies
-  (``baselines.closed_loop``, ``baselines.exploit``) use it. Both give the same capture times, bit
+  (``experiments.closed_loop``, ``baselines.exploit``) use it. Both give the same capture times, bit
   for bit, for the same game (``tests/test_closed_loop.py``).
 
 Both report the continuous capture time (the env integrates the game exactly inside a step).

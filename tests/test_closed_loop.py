@@ -5,7 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from baselines.closed_loop import (
+from baselines.exploit import RANDOM_PARAMS, random_states
+from baselines.nash import solve
+from baselines.policies import PaperNashPursuer
+from experiments.closed_loop import (
     LEARNED,
     LEARNED_EVADER,
     SUITE,
@@ -14,9 +17,6 @@ from baselines.closed_loop import (
     study_states,
     suite_capture_times,
 )
-from baselines.exploit import RANDOM_PARAMS, random_states
-from baselines.nash import solve
-from baselines.policies import PaperNashPursuer
 from pe_env import SCENARIOS
 from pe_env.rollout import batch_rollout, rollout
 

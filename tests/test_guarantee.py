@@ -11,13 +11,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from baselines.closed_loop import (
-    LEARNED,
-    LEARNED_EVADER,
-    SUITE,
-    side_step_games,
-    suite_capture_times,
-)
 from baselines.exploit import RANDOM_PARAMS, random_states
 from baselines.guarantee import (
     evasion_margin,
@@ -30,6 +23,13 @@ from baselines.guarantee import (
 )
 from baselines.nash import solve
 from baselines.policies import NashPursuer, SideStepEvader
+from experiments.closed_loop import (
+    LEARNED,
+    LEARNED_EVADER,
+    SUITE,
+    side_step_games,
+    suite_capture_times,
+)
 from pe_env import SCENARIOS, GameParams
 from pe_env.policy import make_policy
 from pe_env.rollout import batch_rollout
@@ -408,8 +408,10 @@ def test_no_nan_and_invariant_under_translation_and_rotation(data, shift, angle)
 
 
 def test_figure_is_written(tmp_path):
-    from baselines.guarantee import save_figure
+    from experiments.figures import main, save_guarantee_figure
 
-    path = save_figure(str(tmp_path / "guarantee.png"), GameParams())
+    path = save_guarantee_figure(str(tmp_path / "guarantee.png"), GameParams())
     with open(path, "rb") as f:
         assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+    assert main(["guarantee", "--out", str(tmp_path / "cli.png")]) == 0
+    assert (tmp_path / "cli.png").stat().st_size > 0

@@ -1,14 +1,17 @@
-"""The layers point down only: ``pe_env`` <- ``baselines`` <- ``training``.
+"""The layers point down only: ``pe_env`` <- ``baselines`` <- ``training`` <- ``experiments``.
 
 Every module of a layer is read (imports at any depth, ``importlib.import_module`` of a literal
 and ``"module:attr"`` strings, which the opponent registry imports) and may name only its own
 layer and those below. The upper layers reach the env layer's registry through the
-``pe_env.opponents`` entry points, which ``pyproject.toml`` declares.
+``pe_env.opponents`` entry points, which ``pyproject.toml`` declares. The only exceptions are
+the one-release aliases of modules that moved up (:data:`ALIASES`): each is a few lines that
+warn and forward.
 """
 
 from __future__ import annotations
 
 import ast
+import importlib
 import re
 from pathlib import Path
 
@@ -16,8 +19,10 @@ import pytest
 import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = ("pe_env", "baselines", "training")
-FACTORY = re.compile(r"^(pe_env|baselines|training)(\.\w+)*:\w+$")
+LAYERS = ("pe_env", "baselines", "training", "experiments")
+FACTORY = re.compile(r"^(pe_env|baselines|training|experiments)(\.\w+)*:\w+$")
+ALIASES = {"baselines/table1.py": "experiments", "baselines/closed_loop.py": "experiments"}
+"""Deprecated modules kept for one release, and the layer they forward to."""
 
 
 def _named_packages(path: Path) -> set[tuple[str, int]]:
@@ -53,7 +58,7 @@ def test_a_layer_names_no_layer_above_it(layer):
         f"{path.relative_to(ROOT)}:{line} names {name}"
         for path in _modules(layer)
         for name, line in sorted(_named_packages(path))
-        if name in above
+        if name in above and ALIASES.get(str(path.relative_to(ROOT))) != name
     ]
     assert _modules(layer), layer
     assert not upward, "\n".join(upward)
@@ -85,3 +90,13 @@ def test_the_upper_layers_register_their_opponents_through_entry_points():
     assert installed == plugins  # the installed metadata is this pyproject's
     assert "expert" in pe_env.registered_opponents()
     assert {"ppo", "rllib"} <= set(pe_env.policy.registered_opponent_schemes())
+
+
+@pytest.mark.parametrize("alias", sorted(ALIASES))
+def test_an_alias_only_warns_and_forwards(alias):
+    text = (ROOT / alias).read_text()
+    assert "DeprecationWarning" in text and len(text.splitlines()) <= 20
+    module = alias.removesuffix(".py").replace("/", ".")
+    with pytest.warns(DeprecationWarning, match="moved to experiments"):
+        forwarded = importlib.reload(importlib.import_module(module))
+    assert callable(forwarded.main)

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from baselines.closed_loop import ScheduledEvader, line_capture_ratios
 from baselines.line_policies import (
     LineInterceptPursuer,
     StraightLineEvader,
     StraightLinePursuerOpenLoop,
 )
 from baselines.straight_line import straight_line_value
+from experiments.closed_loop import ScheduledEvader, line_capture_ratios
 from pe_env import SCENARIOS, GameParams, make_policy
 from pe_env.rollout import batch_rollout, rollout
 

@@ -554,7 +554,7 @@ def test_evaluate_refuses_bad_settings(argv: list[str], tmp_path: Path) -> None:
 
 
 def test_table1_and_exploit_refuse_bad_settings() -> None:
-    from baselines import exploit, table1
+    from experiments import exploit, table1
 
     with pytest.raises(SystemExit, match="--dt"):
         table1.main(["--dt", "0"])
