@@ -39,10 +39,10 @@ class _Expert:
             self.source = f"hji ({grid.label()})"
         elif self.role == "pursuer":
             self.policy = NashPursuer(params, dt=dt)
-            self.source = "nash (no HJI grid serves this game)"
+            self.source = "paper_replanned (no HJI grid serves this game)"
         else:
             self.policy = NashEvader(params, dt=dt)
-            self.source = "nash (no HJI grid serves this game)"
+            self.source = "paper_replanned (no HJI grid serves this game)"
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
         self.policy.reset(states, mask)

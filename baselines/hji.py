@@ -978,7 +978,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     c.add_argument("--dt", type=float, default=0.02)
     c.add_argument("--max-time", type=float, default=30.0)
     c.add_argument("--refine", type=int, default=1)
-    c.add_argument("--pursuers", nargs="*", default=["nash_paper", "nash", "hji"])
+    c.add_argument("--pursuers", nargs="*", default=["paper_published", "paper_replanned", "hji"])
     c.set_defaults(func=_cmd_compare)
     x = sub.add_parser("cross4d", help="the unreduced 4-D solver at a scenario's state")
     x.add_argument("--scenario", choices=sorted(SCENARIOS), default="II")

@@ -52,8 +52,8 @@ class LineInterceptPursuer(NashPursuer):
     end game is flown only once the evader has turned (``guarantee="after_turn"``, the default
     here: the zero-effort-miss law is slower than the interception against a line, by up to 7%
     at Scenario II's bounds). Against an evader that keeps one line it captures at that line's
-    exact intercept time (up to the control period); bang-coast (``"nash"``) is later wherever
-    the pursuer reaches its cap.
+    exact intercept time (up to the control period); bang-coast (``"paper_replanned"``) is later
+    wherever the pursuer reaches its cap.
     """
 
     def __init__(self, params: GameParams, dt: float | None = None, **kwargs: Any) -> None:

@@ -9,10 +9,10 @@ vector in the unit disk, scaled by ``pursuer_max_accel`` (pursuer thrust) or ``e
 ==========================  ===============================  =====================================
 name                        pursuer                          evader
 ==========================  ===============================  =====================================
-``"nash"``                  :class:`NashPursuer` (ours)      :class:`NashEvader`
-``"nash_open_loop"``        :class:`NashPursuerOpenLoop`     :class:`NashEvaderOpenLoop`
-``"nash_paper"``            :class:`PaperNashPursuer`        :class:`NashEvader`
-``"nash_paper_open_loop"``  :class:`NashPursuerOpenLoop`     :class:`NashEvaderOpenLoop`
+``"paper_replanned"``                  :class:`NashPursuer` (ours)      :class:`NashEvader`
+``"paper_open_loop"``        :class:`NashPursuerOpenLoop`     :class:`NashEvaderOpenLoop`
+``"paper_published"``            :class:`PaperNashPursuer`        :class:`NashEvader`
+``"paper_open_loop"``  :class:`NashPursuerOpenLoop`     :class:`NashEvaderOpenLoop`
 ``"pure_pursuit"``          :class:`PurePursuit`             --
 ``"pure_evasion"``          --                               :class:`PureEvasion`
 ==========================  ===============================  =====================================
@@ -21,17 +21,17 @@ The paper's strategies (eqs. (ops1) and (opst2)) are computed by :func:`baseline
 with point capture by default (the paper's game; ``radius_aware=True`` plans at the game's capture
 radius, about 5x slower: :func:`planning_params`).
 Planned once at :meth:`reset` and then followed (full thrust along the planned heading until the
-speed cap, then coast: "nash_open_loop", also named "nash_paper_open_loop"), they are how the
+speed cap, then coast: "paper_open_loop", also named "paper_open_loop"), they are how the
 paper's figures were made, and Nash vs Nash then ends at V(x0). Re-planned from the current state
-at every step ("nash_paper"), the paper's pursuer can settle behind the evader at matched
-velocity and never capture (``docs/paper.md``, closed loop, item 2), so the "nash" *pursuer* is
-this project's
+at every step ("paper_published"), the paper's pursuer can settle behind the evader at matched
+velocity and never capture (``docs/paper.md``, closed loop, item 2), so the "paper_replanned"
+*pursuer* is this project's
 :class:`NashPursuer`: the Nash plan at the first step, then the fastest interception of the
 evader's observed course, which captures every evader of the closed-loop suite from Scenario I's
 and II's initial states at radius 0.01 (not every one under Scenario I's bounds from random
 states: ``docs/closed_loop.md``). Wherever :mod:`baselines.guarantee` proves capture by a time
 ``T`` against every evader, both Nash pursuers fly that law instead (``guarantee=True``).
-The "nash" evader is the paper's, re-planned every step.
+The "paper_replanned" evader is the paper's, re-planned every step.
 """
 
 from __future__ import annotations
@@ -149,7 +149,7 @@ def bang_coast_thrust(
 
 class PaperNashPursuer(_Stateless):
     """The paper's pursuer strategy, re-planned from the current state at every call
-    ("nash_paper").
+    ("paper_published").
 
     Against an evader that does not follow the Nash line it can trail the evader at matched
     velocity without ever capturing (``docs/paper.md``, closed loop, item 2;
@@ -315,8 +315,8 @@ def approach_speed_limit(
 
 
 class NashPursuer:
-    """This project's re-planning pursuer ("nash"): the Nash plan at the start, then at every
-    step the fastest interception of the line the evader is on (optionally with an
+    """This project's re-planning pursuer ("paper_replanned"): the Nash plan at the start, then at
+    every step the fastest interception of the line the evader is on (optionally with an
     approach-speed governor once the evader has turned; off by default, see below).
 
     At the first step of an episode (no evader motion seen yet) it thrusts along the paper's
@@ -540,20 +540,20 @@ class NashPursuer:
 
 
 class GovernedNashPursuer(NashPursuer):
-    """:class:`NashPursuer` with the end-game governor on ("nash_governed"), its gain at the
+    """:class:`NashPursuer` with the end-game governor on ("paper_governed"), its gain at the
     side-step bound ``āP / (2 v̄E)`` unless given.
 
     The intercept of the observed course is what learned evaders exploit: a PPO evader trained
-    against "nash" draws it into passes about 0.2 m wide at about 1 m/s, turns it round and
-    repeats (at radius 0.1 it is not captured within 60 s from 63% of the
+    against "paper_replanned" draws it into passes about 0.2 m wide at about 1 m/s, turns it round
+    and repeats (at radius 0.1 it is not captured within 60 s from 63% of the
     evaluation states). With the closing speed capped once the evader has turned, the same
     evaders are captured from every state measured (PPO evaders trained against this pursuer
     reached 1.30-1.47 V, three seeds). It is the alternative, not the default: it is slower
     against pure evasion (1.33 V against 1.00) and against evaders that run, then turn back
     (the open-loop search of :mod:`baselines.exploit` finds up to 4.4 V against it, 2.7 V
-    against "nash"), and under Scenario I's bounds at radius 0.1 it missed one of three
-    re-planned Nash evaders that "nash" captures (``docs/closed_loop.md``, "A less exploitable
-    pursuer").
+    against "paper_replanned"), and under Scenario I's bounds at radius 0.1 it missed one of three
+    re-planned Nash evaders that "paper_replanned" captures (``docs/closed_loop.md``, "A less
+    exploitable pursuer").
     """
 
     def __init__(

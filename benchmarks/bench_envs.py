@@ -14,7 +14,7 @@ the min and max over the repeats. Rates count env-steps (one step of one game; a
 * pe-env: the PettingZoo ``ParallelEnv`` and the Gymnasium role env (one game each), the
   Gymnasium vector env and the stable-baselines3 ``VecEnv`` (``N`` games in one NumPy pass)
   against the "straight" opponent and against the Nash evader re-planned every step (``solve``
-  each step), and the evader's vector env against the re-planning ``"nash"`` pursuer (the
+  each step), and the evader's vector env against the re-planning ``"paper_replanned"`` pursuer (the
   solver at an episode's first step, then :func:`baselines.policies.first_reach`);
 * PettingZoo MPE2 ``simple_tag`` with one pursuer and one evader (parallel API, continuous
   actions, no obstacles) and VMAS ``simple_tag`` 1v1 batched on the CPU: the peers, skipped with
@@ -128,13 +128,13 @@ def vector_env_case(
     opponent: str, role: str = "pursuer"
 ) -> Callable[[int, bool], Callable[[], int]]:
     def setup(n: int, quick: bool) -> Callable[[], int]:
-        if opponent.startswith("nash"):
+        if opponent.startswith("paper_replanned"):
             _require_nash()
         env = pe_env.PursuitEvasionVectorEnv(n, role, opponent)
         env.reset(seed=0)
         actions = _actions(np.random.default_rng(0), (n, 2), 4)
         steps = _batched_steps(n, quick)
-        if opponent.startswith("nash"):  # the opponent dominates: a few steps
+        if opponent.startswith("paper_replanned"):  # the opponent dominates: a few steps
             steps = max(1 if quick else 2, steps // 20)
             if role == "evader":  # the pursuer plans with `solve` at an episode's first step
                 for k in range(2):  # only, then intercepts (`first_reach`): time the latter
@@ -371,17 +371,17 @@ CASES = (
         "straight opponent, list of info dicts",
     ),
     Case(
-        "pe_env VectorEnv nash",
+        "pe_env VectorEnv paper_replanned",
         (1024, 65536),
         "env-steps/s",
-        vector_env_case("nash"),
+        vector_env_case("paper_replanned"),
         "Nash evader re-planned every step",
     ),
     Case(
-        "pe_env VectorEnv E/nash",
+        "pe_env VectorEnv E/paper_replanned",
         (1024, 65536),
         "env-steps/s",
-        vector_env_case("nash", "evader"),
+        vector_env_case("paper_replanned", "evader"),
         "evader env, re-planning Nash pursuer",
     ),
     Case("MPE2 simple_tag 1v1", (1,), "env-steps/s", mpe2_case, "parallel API, continuous"),

@@ -4,15 +4,16 @@ Usage::
 
     python -m experiments.closed_loop                 # everything (a few minutes on 2 cores)
     python -m experiments.closed_loop --states 100 --seed 0 --only nash-vs-nash
-    python -m experiments.closed_loop --only suite --pursuers nash nash_paper
+    python -m experiments.closed_loop --only suite --pursuers paper_replanned paper_published
     python -m experiments.closed_loop --only side-step --capture-radius 0.1 --max-time 40
     python -m experiments.closed_loop --figure docs/figures/side_step.png
-    python -m experiments.closed_loop --only lines --pursuers intercept nash nash_open_loop guidance
+    python -m experiments.closed_loop --only lines --pursuers intercept paper_replanned guidance
 
 * ``nash-vs-nash``: from the states of :func:`study_states` (half under Scenario I's bounds,
   half under Scenario II's), open-loop Nash vs open-loop Nash (``T - V(x0)``, should be within
-  ``2 dt``) and the distribution of ``T / V(x0)`` when the evader re-plans (``nash`` evader)
-  against the paper's re-planned pursuer (``nash_paper``) and ours (``nash``).
+  ``2 dt``) and the distribution of ``T / V(x0)`` when the evader re-plans (``paper_replanned``
+  evader) against the paper's re-planned pursuer (``paper_published``) and ours
+  (``paper_replanned``).
 * ``suite``: capture time over V(x0) of each pursuer against every evader of
   :func:`evader_suite`, from Scenarios I and II and the random set.
 * ``side-step``: each pursuer against the side-step evader from the same states, with the
@@ -80,8 +81,8 @@ Below the side-step radius ``v̄E²/(2 āP)`` no pursuer of this project capture
 
 RADIUS_AWARE_NASH = "Nash re-planned, radius-aware"
 """The Nash evader re-planned with ``solve`` at the game's capture radius
-(``NashEvader(..., radius_aware=True)``; the registered ``"nash"`` evader plans with point
-capture): not in :data:`SUITE`."""
+(``NashEvader(..., radius_aware=True)``; the registered ``"paper_replanned"`` evader plans with
+point capture): not in :data:`SUITE`."""
 
 LEARNED = "learned (PPO)"
 LEARNED_EVADER = (
@@ -282,7 +283,7 @@ def _nash_vs_nash(n: int, seed: int, capture_radius: float, dt: float, max_time:
         sol = solve(states, params.replace(capture_radius=0.0))
         value = np.atleast_1d(sol.capture_time)
         cases = np.atleast_1d(sol.case)
-        ol = batch_rollout(params, "nash_open_loop", "nash_open_loop", states, dt, max_time)
+        ol = batch_rollout(params, "paper_open_loop", "paper_open_loop", states, dt, max_time)
         err = ol.capture_time - value
         notes.append(
             f"{label}: {len(states)} states (case 1: {np.sum(cases == 1)}, case 2: "
@@ -290,10 +291,10 @@ def _nash_vs_nash(n: int, seed: int, capture_radius: float, dt: float, max_time:
             f"open loop T - V in [{err.min():+.4f}, {err.max():+.4f}] s (2 dt = {2 * dt:g})"
         )
         for pursuer, evader in (
-            ("nash_paper", "nash"),
-            ("nash", "nash"),
-            ("nash_open_loop", "nash"),
-            ("nash", "nash_open_loop"),
+            ("paper_published", "paper_replanned"),
+            ("paper_replanned", "paper_replanned"),
+            ("paper_open_loop", "paper_replanned"),
+            ("paper_replanned", "paper_open_loop"),
         ):
             ep = batch_rollout(params, pursuer, evader, states, dt, max_time)
             ratio = ep.capture_time / value
@@ -383,7 +384,7 @@ def _side_step_table(
 
 def save_side_step_figure(
     path: str,
-    pursuer: str = "nash_governed",
+    pursuer: str = "paper_governed",
     radii: Sequence[float] = (0.1, 0.15),
     dt: float = 0.01,
     max_time: float = 40.0,
@@ -452,7 +453,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--dt", type=float, default=0.01)
     parser.add_argument("--capture-radius", type=float, default=GameParams().capture_radius)
     parser.add_argument("--max-time", type=float, default=30.0)
-    parser.add_argument("--pursuers", nargs="*", default=["nash", "nash_paper"])
+    parser.add_argument("--pursuers", nargs="*", default=["paper_replanned", "paper_published"])
     parser.add_argument(
         "--radius-aware-nash",
         action="store_true",

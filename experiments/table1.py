@@ -13,10 +13,10 @@ first, since it may keep thrusting on the cap and turn, where the paper's pursue
 closed-loop capture times measured in the parallel environment (``dt`` 0.01 and 0.001, a small
 capture radius, since point capture is unobservable in discrete time) of three pairings: Nash vs
 Nash, Nash pursuer vs pure evasion, pure pursuit vs Nash evader. The Nash side is run both as the
-paper's figures were made (planned once at reset, then followed: ``nash_open_loop``), re-planned
-at every step as the paper wrote it (``nash_paper``) and, for the pursuer, this project's
-re-planning pursuer (``nash``; its evader is the paper's re-planned one). The paper's Table I
-stands beside each number.
+paper's figures were made (planned once at reset, then followed: ``paper_open_loop``), re-planned
+at every step as the paper wrote it (``paper_published``) and, for the pursuer, this project's
+re-planning pursuer (``paper_replanned``; its evader is the paper's re-planned one). The paper's
+Table I stands beside each number.
 """
 
 from __future__ import annotations
@@ -37,17 +37,17 @@ from pe_env.rollout import Episode, rollout
 __all__ = ["PAIRINGS", "Row", "main", "table_rows"]
 
 # (key in Scenario.paper_capture_times, pursuer name, evader name); "{nash}" is filled in with
-# "nash_open_loop" or "nash".
+# "paper_open_loop" or "paper_replanned".
 PAIRINGS: tuple[tuple[str, str, str], ...] = (
     ("nash_vs_nash", "{nash}", "{nash}"),
     ("nash_vs_pure_evasion", "{nash}", "pure_evasion"),
     ("pure_pursuit_vs_nash", "pure_pursuit", "{nash}"),
 )
-NASH_MODES = ("nash_open_loop", "nash_paper", "nash")
+NASH_MODES = ("paper_open_loop", "paper_published", "paper_replanned")
 _MODE_LABELS = {
-    "nash_open_loop": "planned at reset",
-    "nash_paper": "re-planned (paper)",
-    "nash": "re-planned (ours: P intercepts)",
+    "paper_open_loop": "planned at reset",
+    "paper_published": "re-planned (paper)",
+    "paper_replanned": "re-planned (ours: P intercepts)",
 }
 
 
@@ -125,14 +125,14 @@ def _note(row: Row, max_time: float) -> str:
     diff = row.capture_time - row.paper
     if abs(diff) <= max(2 * row.dt, 2e-3):
         return "agrees within the step size"
-    if math.isinf(row.capture_time) and row.nash_mode == "nash_open_loop":
+    if math.isinf(row.capture_time) and row.nash_mode == "paper_open_loop":
         return "the plan made at reset for the Nash evader misses an evader that goes elsewhere"
     if math.isinf(row.capture_time):
         return (
             "no capture: the re-planning pursuer settles behind the evader "
             "(docs/paper.md, closed loop, item 2)"
         )
-    if row.pairing == "nash_vs_nash" and row.nash_mode != "nash_open_loop":
+    if row.pairing == "nash_vs_nash" and row.nash_mode != "paper_open_loop":
         return (
             "re-planning is not time-consistent: the evader gains on a new line "
             "(docs/paper.md, closed loop, items 1 and 3)"
@@ -212,7 +212,7 @@ def save_figures(outdir: Path, rows: Sequence[Row]) -> list[Path]:
         "nash_vs_pure_evasion": "(c) Nash P vs pure-evasion E",
     }
     for fig_no, name in ((3, "I"), (4, "II")):
-        chosen = [r for r in rows if r.scenario == name and r.nash_mode == "nash_open_loop"]
+        chosen = [r for r in rows if r.scenario == name and r.nash_mode == "paper_open_loop"]
         if not chosen:
             continue
         finest = min(r.dt for r in chosen)

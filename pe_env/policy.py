@@ -18,6 +18,7 @@ has the table of names) and the learned agents' schemes ``"ppo:<checkpoint.zip>"
 
 from __future__ import annotations
 
+import difflib
 import importlib
 import importlib.metadata
 import inspect
@@ -40,7 +41,9 @@ __all__ = [
     "as_state_batch",
     "check_game_states",
     "make_policy",
+    "opponent_aliases",
     "register_opponent",
+    "register_opponent_alias",
     "register_opponent_scheme",
     "registered_opponent_schemes",
     "registered_opponents",
@@ -252,6 +255,8 @@ class EvaderTracker:
 _REGISTRY: dict[str, dict[Role, Factory | str | None]] = {}
 # scheme -> factory(argument, role, params, **kwargs) or "module:attr"
 _SCHEMES: dict[str, Factory | str] = {}
+# old name -> name (a renamed opponent, kept for one release)
+_ALIASES: dict[str, str] = {}
 PLUGIN_GROUP = "pe_env.opponents"
 """The entry point group through which installed packages register their opponents."""
 _plugins_loaded = False
@@ -330,8 +335,24 @@ def register_opponent_scheme(scheme: str, factory: Factory | str) -> None:
     _SCHEMES[scheme] = factory
 
 
+def register_opponent_alias(alias: str, name: str) -> None:
+    """Make ``alias`` (an opponent's old name) play ``name``, with a ``DeprecationWarning`` at
+    each use: how a renamed opponent stays usable for one release."""
+    _load_plugins()
+    if not isinstance(alias, str) or not alias or ":" in alias:
+        raise ValueError(f"an opponent alias must be a non-empty string without ':', got {alias!r}")
+    _ALIASES[alias] = name
+
+
+def opponent_aliases() -> dict[str, str]:
+    """The deprecated opponent names and the names they play."""
+    _load_plugins()
+    return dict(_ALIASES)
+
+
 def registered_opponents() -> list[str]:
-    """The registered opponent names, sorted."""
+    """The registered opponent names, sorted (without the deprecated aliases:
+    :func:`opponent_aliases`)."""
     _load_plugins()
     return sorted(_REGISTRY)
 
@@ -399,6 +420,14 @@ def make_policy(
             )
         return name_or_policy
     _load_plugins()
+    if name_or_policy in _ALIASES and name_or_policy not in _REGISTRY:
+        warnings.warn(
+            f"opponent {name_or_policy!r} is now {_ALIASES[name_or_policy]!r}; the old name goes "
+            f"in the next release",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        name_or_policy = _ALIASES[name_or_policy]
     scheme, colon, argument = name_or_policy.partition(":")
     if colon and name_or_policy not in _REGISTRY:
         if scheme not in _SCHEMES:
@@ -414,8 +443,13 @@ def make_policy(
             kwargs = {key: value for key, value in kwargs.items() if key != "dt"}
         return make(argument, role, params, **kwargs)
     if name_or_policy not in _REGISTRY:
+        known = [*_REGISTRY, *_ALIASES]
+        close = difflib.get_close_matches(name_or_policy, known, n=1, cutoff=0.7)
+        hint = ""
+        if close:
+            hint = f" (did you mean {_ALIASES.get(close[0], close[0])!r}?)"
         raise ValueError(
-            f"unknown opponent {name_or_policy!r}: registered names are "
+            f"unknown opponent {name_or_policy!r}{hint}: registered names are "
             f"{', '.join(registered_opponents())} (add one with pe_env.register_opponent)"
         )
     factory = _REGISTRY[name_or_policy][role]

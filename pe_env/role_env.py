@@ -74,14 +74,14 @@ class RoleEnv(gym.Env):
     ```python
     import gymnasium as gym
     import pe_env
-    env = gym.make("pe_env/Pursuer-v1", opponent="nash", params=pe_env.GameParams())
+    env = gym.make("pe_env/Pursuer-v1", opponent="paper_replanned", params=pe_env.GameParams())
     ```
 
     * ``role``: "pursuer" or "evader" (fixed by ``PursuerEnv``/``EvaderEnv``).
     * ``opponent``: a registered name (:func:`pe_env.policy.registered_opponents`; "straight" by
-      default, "nash" for the benchmark) or a :class:`pe_env.policy.Policy` object. Named opponents
-      are built with ``(params, dt=dt, **opponent_kwargs)``, again for a scenario's bounds when
-      ``options["scenario"]`` changes them; an object is used as given.
+      default, "paper_replanned" for the benchmark) or a :class:`pe_env.policy.Policy` object.
+      Named opponents are built with ``(params, dt=dt, **opponent_kwargs)``, again for a
+      scenario's bounds when ``options["scenario"]`` changes them; an object is used as given.
     * ``opponent_kwargs``: extra keyword arguments for a named opponent's factory.
     * every other keyword (``params``, ``scenario``, ``dt``, ``max_time``, ``initial_distance``,
       ``max_distance``, ``capture_bonus``, ``reward_shaping``, ``shaping_gamma``,

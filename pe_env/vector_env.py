@@ -342,7 +342,8 @@ class PursuitEvasionVectorEnv(gym.vector.VectorEnv):
     The role env (:class:`pe_env.role_env.RoleEnv`) for ``num_envs`` games at once; see its
     docstring and :class:`GameBatch` for the game, the arguments and what differs for a batch
     (a batched opponent and shaping potential, no rendering, no per-episode scenario option).
-    ``gymnasium.make_vec("pe_env/Pursuer-v0", num_envs=N, opponent="nash")`` returns this class.
+    ``gymnasium.make_vec("pe_env/Pursuer-v1", num_envs=N, opponent="paper_replanned")`` returns this
+    class.
 
     ## Spaces
 

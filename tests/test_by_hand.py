@@ -48,7 +48,7 @@ def test_a_policy_that_needs_dt_requires_it(cls):
         cls(PARAMS, dt=-0.01)
 
 
-@pytest.mark.parametrize("name", ["nash", "nash_governed", "guidance"])
+@pytest.mark.parametrize("name", ["paper_replanned", "paper_governed", "guidance"])
 def test_the_by_hand_loop_gives_the_registered_rollouts_time(name):
     from pe_env.policy import make_policy
 
@@ -105,9 +105,11 @@ def test_the_opponent_tables_list_every_registered_name():
     import pe_env
 
     readme = (Path(__file__).parents[1] / "README.md").read_text()
+    assert baselines.opponents.markdown_table() in readme  # the README's table is the generated one
     for name in pe_env.registered_opponents():
         assert f'``"{name}"``' in baselines.opponents.__doc__, name
-        assert f'`"{name}"`' in readme, name
+        assert f'| `"{name}"` |' in readme, name
+        assert name in baselines.opponents.DESCRIPTIONS, name
 
 
 def test_point_capture_is_refused_by_envs_and_rollouts_and_taken_by_the_solver():
@@ -120,9 +122,9 @@ def test_point_capture_is_refused_by_envs_and_rollouts_and_taken_by_the_solver()
     with pytest.raises(ValueError, match="point capture"):
         pe_env.parallel_env(params=paper)
     with pytest.raises(ValueError, match="point capture"):
-        gym.make("pe_env/Evader-v1", opponent="nash", params=paper)
+        gym.make("pe_env/Evader-v1", opponent="paper_replanned", params=paper)
     with pytest.raises(ValueError, match="point capture"):
-        batch_rollout(paper, "nash", "pure_evasion", X0[None], dt=DT)
+        batch_rollout(paper, "paper_replanned", "pure_evasion", X0[None], dt=DT)
     assert float(solve(X0, paper).capture_time) == pytest.approx(5.4073, abs=1e-4)
 
 

@@ -1,4 +1,5 @@
-"""Closed loop: the batched rollout, open-loop Nash exact, "nash" capturing the evader suite."""
+"""Closed loop: the batched rollout, the paper's open-loop pair exact, "paper_replanned" capturing
+the evader suite."""
 
 from __future__ import annotations
 
@@ -27,12 +28,12 @@ def test_batch_rollout_plays_the_same_games_as_rollout():
     params = RANDOM_PARAMS.replace(capture_radius=0.05)
     states = random_states(4, seed=7)
     batch = batch_rollout(params, "pure_pursuit", "straight", states, dt=DT, max_time=15.0)
-    nash = batch_rollout(params, "nash_open_loop", "nash_open_loop", states, dt=DT, max_time=15.0)
+    nash = batch_rollout(params, "paper_open_loop", "paper_open_loop", states, dt=DT, max_time=15.0)
     for i, state in enumerate(states):
         one = rollout(params, "pure_pursuit", "straight", state, dt=DT, max_time=15.0)
         assert one.capture_time == batch.capture_time[i]  # same floats, same bits
         np.testing.assert_array_equal(one.states[-1], batch.final_state[i])
-        one = rollout(params, "nash_open_loop", "nash_open_loop", state, dt=DT, max_time=15.0)
+        one = rollout(params, "paper_open_loop", "paper_open_loop", state, dt=DT, max_time=15.0)
         assert one.capture_time == pytest.approx(nash.capture_time[i], rel=1e-9)
     assert batch.captured.any() and nash.captured.all()
 
@@ -40,7 +41,7 @@ def test_batch_rollout_plays_the_same_games_as_rollout():
 def test_batch_rollout_records_and_freezes_captured_rows():
     params = RANDOM_PARAMS.replace(capture_radius=0.05)
     states = random_states(3, seed=8)
-    ep = batch_rollout(params, "nash_open_loop", "nash_open_loop", states, dt=DT, record=True)
+    ep = batch_rollout(params, "paper_open_loop", "paper_open_loop", states, dt=DT, record=True)
     assert ep.states.shape == (ep.steps + 1, 3, 6)
     np.testing.assert_array_equal(ep.states[0], states)
     first = int(np.argmin(ep.capture_time))
@@ -82,8 +83,8 @@ def test_open_loop_nash_vs_nash_ends_at_the_value_from_100_random_states():
         cases.append(sol.case)
         ep = batch_rollout(
             params.replace(capture_radius=1e-3),
-            "nash_open_loop",
-            "nash_open_loop",
+            "paper_open_loop",
+            "paper_open_loop",
             states,
             dt=DT,
             max_time=30.0,
@@ -101,8 +102,8 @@ def _suite_states():
 
 @pytest.mark.parametrize(("label", "params", "states"), list(_suite_states()), ids=["I", "II"])
 def test_nash_pursuer_captures_every_evader_of_the_suite(label, params, states):
-    """Straight lines at 16 headings, pure evasion, Nash open loop and re-planned (point
-    capture), Nash with late turns and random (the suite but its side-step evader): the "nash"
+    """Straight lines at 16 headings, pure evasion, Nash open loop and re-planned (point capture),
+    Nash with late turns and random (the suite but its side-step evader): the "paper_replanned"
     pursuer captures each of them within max_time at radius 0.01 (the random sets are in
     docs/closed_loop.md, left out here for time; so is the radius-aware re-planned Nash evader,
     which it does not capture, and the shipped PPO evader, which escapes it at this radius in
@@ -111,7 +112,9 @@ def test_nash_pursuer_captures_every_evader_of_the_suite(label, params, states):
     # Below the side-step radius v̄E²/(2 āP) no pursuer captures the side-step evader
     # (tests/test_guarantee.py), so it is left out here.
     kinds = tuple(k for k in SUITE if k != "side-step")
-    times = suite_capture_times("nash", states, params, dt=DT, max_time=30.0, kinds=kinds)
+    times = suite_capture_times(
+        "paper_replanned", states, params, dt=DT, max_time=30.0, kinds=kinds
+    )
     assert set(times) == set(kinds)
     value = solve(states, params.replace(capture_radius=0.0)).capture_time
     for kind, t in times.items():
@@ -122,11 +125,11 @@ def test_nash_pursuer_captures_every_evader_of_the_suite(label, params, states):
 
 
 @pytest.mark.skipif(not LEARNED_EVADER.is_file(), reason="no shipped PPO evader")
-@pytest.mark.parametrize("pursuer", ["nash", "nash_governed"])
+@pytest.mark.parametrize("pursuer", ["paper_replanned", "paper_governed"])
 def test_nash_pursuers_capture_the_shipped_ppo_evader_at_radius_0_1(pursuer):
     """From both scenarios' x0 at radius 0.1, the game the shipped evader was trained in. (Not
-    everywhere: from random states the PPO evader escapes "nash" by repeated near passes;
-    "nash_governed" captured it from all 200 evaluation states measured; docs/closed_loop.md.)"""
+    everywhere: from random states the PPO evader escapes "paper_replanned" by repeated near passes;
+    "paper_governed" captured it from all 200 evaluation states measured; docs/closed_loop.md.)"""
     for name in ("I", "II"):
         sc = SCENARIOS[name]
         params = sc.params.replace(capture_radius=0.1)
@@ -138,8 +141,8 @@ def test_nash_pursuers_capture_the_shipped_ppo_evader_at_radius_0_1(pursuer):
 
 def test_paper_pursuer_re_planned_trails_pure_evasion_without_capture():
     """The failure the suite guards against (docs/paper.md, closed loop, item 2): matched
-    velocity, ~2 v̄E²/āP behind, no capture; the "nash" pursuer captures the same evader near
-    V(x0)."""
+    velocity, ~2 v̄E²/āP behind, no capture; the "paper_replanned" pursuer captures the same
+    evader near V(x0)."""
     sc = SCENARIOS["II"]
     params = sc.params.replace(capture_radius=0.01)
     # The paper's strategy is point capture (solve with radius 0; the radius-aware solve plays
@@ -151,17 +154,26 @@ def test_paper_pursuer_re_planned_trails_pure_evasion_without_capture():
     trail = 2 * params.evader_max_speed**2 / params.pursuer_max_accel
     assert abs(np.hypot(*(end[4:6] - end[0:2])) - trail) < 0.05
     assert abs(np.hypot(*end[2:4]) - params.evader_max_speed) < 0.02
-    ours = batch_rollout(params, "nash", "pure_evasion", sc.initial_state, DT, 9.0)
+    ours = batch_rollout(params, "paper_replanned", "pure_evasion", sc.initial_state, DT, 9.0)
     assert ours.captured[0] and ours.capture_time[0] < 1.01 * 5.4073
 
 
 def test_side_step_command_and_figure(capsys, tmp_path):
     """``--only side-step`` prints one row per (states, pursuer); the figure is a PNG."""
-    argv = ["--only", "side-step", "--suite-states", "1", "--max-time", "2", "--pursuers", "nash"]
+    argv = [
+        "--only",
+        "side-step",
+        "--suite-states",
+        "1",
+        "--max-time",
+        "2",
+        "--pursuers",
+        "paper_replanned",
+    ]
     argv += ["--capture-radius", "0.1"]  # below the side-step radius 0.125
     assert main(argv) == 0
     out = capsys.readouterr().out
-    assert "| Scenario I | nash | 0/1 | inf |" in out and "floor = " in out
+    assert "| Scenario I | paper_replanned | 0/1 | inf |" in out and "floor = " in out
     path = save_side_step_figure(str(tmp_path / "side_step.png"), max_time=2.0)
     with open(path, "rb") as f:
         assert f.read(8) == b"\x89PNG\r\n\x1a\n"

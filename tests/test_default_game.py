@@ -123,7 +123,7 @@ def test_expert_opponents_are_registered_and_say_what_they_play():
     assert p.source.startswith("hji") and e.source.startswith("hji")
     other = SCENARIOS["I"].params.replace(capture_radius=0.2)  # no grid serves it
     fallback = make_policy("expert", "pursuer", other, dt=0.01)
-    assert fallback.source.startswith("nash")
+    assert fallback.source.startswith("paper_replanned")
     with pytest.raises(TypeError, match="needs dt"):  # the fallback estimates the evader's motion
         make_policy("expert", "pursuer", other)
     x = SCENARIOS["II"].initial_state

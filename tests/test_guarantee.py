@@ -261,10 +261,11 @@ def test_nash_pursuer_flies_the_guaranteed_thrust_where_it_exists():
     ids=["II-r0.2", "I-r0.15"],
 )
 def test_every_suite_evader_is_captured_by_the_guaranteed_time(params):
-    """The theorem in the environment: from states where T(x0) is finite, "nash" captures every
-    evader of the closed-loop suite (straight lines, pure evasion, Nash open loop and re-planned,
-    late turns, random, the shipped PPO evader) no later than T(x0). The environment holds each
-    action for dt (the proof is in continuous time); measured: never later than T(x0) + 1e-9."""
+    """The theorem in the environment: from states where T(x0) is finite, "paper_replanned" captures
+    every evader of the closed-loop suite (straight lines, pure evasion, Nash open loop and
+    re-planned, late turns, random, the shipped PPO evader) no later than T(x0). The environment
+    holds each action for dt (the proof is in continuous time); measured: never later than
+    T(x0) + 1e-9."""
     x = _states(np.random.default_rng(2), 400, params, far=4.0)
     t = guaranteed_capture_time(x, params)
     keep = np.isfinite(t) & (t > 0.5)
@@ -358,13 +359,13 @@ def _below_side_step_cases():
 @pytest.mark.parametrize(("params", "states"), list(_below_side_step_cases()), ids=["I", "II"])
 def test_below_the_side_step_radius_no_pursuer_captures_the_side_step_evader(params, states):
     """Radius 0.1 < v̄E²/(2 āP) = 0.125, from the scenario's x0 (and, under Scenario II's
-    bounds, two random states): "nash", "nash_governed" and "guidance" do not capture the
-    side-step evader within 10 s, and its margin never falls below ``min(F(0), v̄E²/(2 āP) -
+    bounds, two random states): "paper_replanned", "paper_governed" and "guidance" do not capture
+    the side-step evader within 10 s, and its margin never falls below ``min(F(0), v̄E²/(2 āP) -
     r)`` by more than the zero-order hold's 1e-3 (measured at dt 0.01: none; 40 s and more
     pursuers in docs/closed_loop.md). The test fails if any pursuer captures."""
     floor = side_step_radius(params) - params.capture_radius
     start = np.minimum(evasion_margin(states, params)[0], floor)
-    for pursuer in ("nash", "nash_governed", "guidance"):
+    for pursuer in ("paper_replanned", "paper_governed", "guidance"):
         ep, path = side_step_games(params, pursuer, states, DT, 10.0)
         assert not ep.captured.any(), (pursuer, ep.capture_time)
         assert np.all(path.min(axis=0) >= start - 1e-3), (pursuer, path.min(axis=0))

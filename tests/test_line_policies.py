@@ -44,14 +44,14 @@ def test_the_open_loop_pair_on_the_evaluation_states():
 def test_the_intercept_pursuer_beats_bang_coast_and_guidance_on_every_line():
     """Against evaders committed to 16 lines from Scenario II's state, the re-planning exact
     interception captures within 0.2% of each line's exact earliest capture, and no later than
-    the bang-coast ("nash") or guidance pursuers on any line."""
+    the bang-coast ("paper_replanned") or guidance pursuers on any line."""
     ratios = {
         name: line_capture_ratios(name, X0, PARAMS, dt=0.01, max_time=30.0)
-        for name in ("intercept", "nash", "guidance")
+        for name in ("intercept", "paper_replanned", "guidance")
     }
     assert np.all(ratios["intercept"] <= 1.002)
     assert np.all(ratios["intercept"] >= 1.0 - 1e-9)
-    assert np.all(ratios["intercept"] <= ratios["nash"] + 1e-9)
+    assert np.all(ratios["intercept"] <= ratios["paper_replanned"] + 1e-9)
     assert np.all(ratios["intercept"] <= ratios["guidance"] + 1e-9)
 
 

@@ -143,10 +143,10 @@ def test_open_loop_mask_replans_only_selected_rows():
 @pytest.mark.parametrize(
     ("name", "pursuer_cls", "evader_cls"),
     [
-        ("nash", NashPursuer, NashEvader),
-        ("nash_open_loop", NashPursuerOpenLoop, NashEvaderOpenLoop),
-        ("nash_paper", PaperNashPursuer, NashEvader),
-        ("nash_paper_open_loop", NashPursuerOpenLoop, NashEvaderOpenLoop),
+        ("paper_replanned", NashPursuer, NashEvader),
+        ("paper_open_loop", NashPursuerOpenLoop, NashEvaderOpenLoop),
+        ("paper_published", PaperNashPursuer, NashEvader),
+        ("paper_open_loop", NashPursuerOpenLoop, NashEvaderOpenLoop),
     ],
 )
 def test_opponent_names_resolve_to_baselines(name, pursuer_cls, evader_cls):
@@ -163,7 +163,7 @@ def test_open_loop_nash_vs_nash_ends_at_the_value(scenario):
     dt = 0.01
     params = sc.params.replace(capture_radius=1e-3)
     value = float(solve(sc.initial_state, params).capture_time)
-    episode = rollout(params, "nash_open_loop", "nash_open_loop", sc.initial_state, dt=dt)
+    episode = rollout(params, "paper_open_loop", "paper_open_loop", sc.initial_state, dt=dt)
     assert episode.captured
     assert abs(episode.capture_time - value) <= 2 * dt
 
@@ -317,17 +317,17 @@ def test_nash_pursuer_governs_only_after_the_evader_turns():
 
 
 def test_nash_governed_is_the_nash_pursuer_with_the_side_step_gain():
-    """The "nash_governed" pursuer: the governor on at gain āP / (2 v̄E) unless given."""
+    """The "paper_governed" pursuer: the governor on at gain āP / (2 v̄E) unless given."""
     from baselines.policies import GovernedNashPursuer
 
     params = PARAMS.replace(pursuer_max_accel=3.0)
-    pursuer = make_policy("nash_governed", "pursuer", params, dt=0.01)
+    pursuer = make_policy("paper_governed", "pursuer", params, dt=0.01)
     assert type(pursuer) is GovernedNashPursuer and pursuer.dt == 0.01
     assert pursuer.governor_gain == 3.0 / (2 * PARAMS.evader_max_speed)
     assert GovernedNashPursuer(params, 0.01, governor_gain=2.5, braking=0.3).braking == 0.3
     with pytest.raises(ValueError, match="no evader policy"):
-        make_policy("nash_governed", "evader", params)
-    # Until the evader turns it is "nash", step for step.
+        make_policy("paper_governed", "evader", params)
+    # Until the evader turns it is "paper_replanned", step for step.
     states = _moving_evader_states(5, seed=3)
     free = NashPursuer(params, dt=0.01)
     x = states.copy()

@@ -24,7 +24,7 @@ def test_import_pe_env_loads_no_plugin():
     code = (
         "import sys, pe_env\n"
         "assert not any(m.split('.')[0] in ('baselines', 'training') for m in sys.modules)\n"
-        "assert 'nash' in pe_env.registered_opponents()\n"
+        "assert 'paper_replanned' in pe_env.registered_opponents()\n"
         "assert 'baselines.opponents' in sys.modules and 'baselines.nash' not in sys.modules\n"
         "assert 'torch' not in sys.modules\n"
     )
@@ -97,6 +97,16 @@ def test_a_users_registration_replaces_a_plugins(monkeypatch):
     monkeypatch.setattr(registry, "_plugins_loaded", False)
     monkeypatch.setattr(registry, "_REGISTRY", {k: dict(v) for k, v in registry._REGISTRY.items()})
     monkeypatch.setattr(registry, "_SCHEMES", dict(registry._SCHEMES))
-    registry.register_opponent("nash", pe_env.policy.StraightPolicy, None)
-    policy = registry.make_policy("nash", "pursuer", GameParams())
+    registry.register_opponent("paper_replanned", pe_env.policy.StraightPolicy, None)
+    policy = registry.make_policy("paper_replanned", "pursuer", GameParams())
     assert isinstance(policy, pe_env.policy.StraightPolicy)
+
+
+def test_an_old_name_plays_the_new_one_with_a_deprecation_warning():
+    from baselines.policies import NashPursuer
+
+    assert pe_env.policy.opponent_aliases()["nash"] == "paper_replanned"
+    assert "nash" not in pe_env.registered_opponents()
+    with pytest.warns(DeprecationWarning, match="'nash' is now 'paper_replanned'"):
+        policy = make_policy("nash", "pursuer", GameParams(), dt=0.01)
+    assert type(policy) is NashPursuer

@@ -84,7 +84,7 @@ def _nash_episode_frames(render_mode="rgb_array"):
     params = GameParams()
     penv = parallel_env(params=params, dt=0.05, render_mode=render_mode)
     penv.reset(options={"state": SCENARIOS["II"].initial_state})
-    pursuer = make_policy("nash", "pursuer", params, dt=0.05)
+    pursuer = make_policy("paper_replanned", "pursuer", params, dt=0.05)
     evader = make_policy("pure_evasion", "evader", params)
     frames, views = [penv.render()], [penv._renderer.view]
     while penv.agents:

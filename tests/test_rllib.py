@@ -72,7 +72,7 @@ def both_run(ray_cluster, tmp_path_factory):
     [
         {},
         {"observation": "features", "shaping": NASH_TABLE_POTENTIAL, "dt": 0.05},
-        {"opponents": {"evader": "nash"}},
+        {"opponents": {"evader": "paper_replanned"}},
         {"opponents": {"pursuer": "pure_pursuit"}, "observation": "features"},
     ],
 )
@@ -142,10 +142,13 @@ def test_adapter_features_shaping_and_opponents_are_the_parallel_envs():
     table = NashValueTable(params)
     kwargs = {"dt": 0.05, "max_time": 5.0}
     env = PursuitEvasionMultiAgentEnv(
-        kwargs, observation="features", shaping=NASH_TABLE_POTENTIAL, opponents={"evader": "nash"}
+        kwargs,
+        observation="features",
+        shaping=NASH_TABLE_POTENTIAL,
+        opponents={"evader": "paper_replanned"},
     )
     ref = parallel_env(reward_shaping=lambda s: -float(table(s)[0]), **kwargs)  # the same potential
-    opponent = make_policy("nash", "evader", params, dt=0.05)
+    opponent = make_policy("paper_replanned", "evader", params, dt=0.05)
     rng = np.random.default_rng(1)
     for seed in (7, 8, 9):
         ref_obs, _ = ref.reset(seed=seed)
@@ -176,9 +179,11 @@ def test_adapter_seeds_and_rejects_bad_options():
     np.testing.assert_array_equal(a["pursuer"], b["pursuer"])
     assert not np.array_equal(a["pursuer"], c["pursuer"])
     with pytest.raises(ValueError, match="unknown roles"):
-        PursuitEvasionMultiAgentEnv(opponents={"attacker": "nash"})
+        PursuitEvasionMultiAgentEnv(opponents={"attacker": "paper_replanned"})
     with pytest.raises(ValueError, match="at least one role"):
-        PursuitEvasionMultiAgentEnv(opponents={"pursuer": "nash", "evader": "nash"})
+        PursuitEvasionMultiAgentEnv(
+            opponents={"pursuer": "paper_replanned", "evader": "paper_replanned"}
+        )
     with pytest.raises(ValueError, match="observation must be"):
         PursuitEvasionMultiAgentEnv(observation="pixels")
     with pytest.raises(ValueError, match="pursuer"):  # an evader policy as the pursuer
@@ -318,7 +323,7 @@ def test_one_role_run_against_an_opponent(ray_cluster, tmp_path):
     # A used directory is refused; bad input is one line.
     again = _cli(*args, "--address", ray_cluster)
     assert again.returncode == 2 and "already holds a run" in again.stderr
-    bad = _cli("--role", "both", "--opponent", "nash", "--run-dir", str(tmp_path / "x"))
+    bad = _cli("--role", "both", "--opponent", "paper_replanned", "--run-dir", str(tmp_path / "x"))
     assert bad.returncode != 0 and "--opponent needs --role" in bad.stderr
     bad = _cli("--role", "evader", "--opponent", "no_such", "--run-dir", str(tmp_path / "y"))
     assert bad.returncode != 0 and "registered opponent" in bad.stderr

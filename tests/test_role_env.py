@@ -175,10 +175,15 @@ def test_random_policy_draws_in_the_unit_disk_in_both_shapes():
 
 
 def test_registry_names_errors_and_lazy_imports():
-    assert {"random", "straight", "nash", "nash_open_loop", "pure_pursuit", "pure_evasion"} <= set(
-        registered_opponents()
-    )
-    with pytest.raises(ValueError, match=r"unknown opponent 'nashh'.*nash"):
+    assert {
+        "random",
+        "straight",
+        "paper_replanned",
+        "paper_open_loop",
+        "pure_pursuit",
+        "pure_evasion",
+    } <= set(registered_opponents())
+    with pytest.raises(ValueError, match=r"'nashh' \(did you mean 'paper_replanned'\?\)"):
         PursuerEnv(opponent="nashh")
     with pytest.raises(ValueError, match="no evader policy"):
         make_policy("pure_pursuit", "evader", PARAMS)

@@ -254,7 +254,7 @@ def test_mixed_policy_rows_and_one_call_per_distinct_policy() -> None:
 
 def test_play_batch_equals_rollout(tiny_run: Path) -> None:
     states = core.sample_initial_states(np.random.default_rng(11), PARAMS, 5)
-    for pursuer, evader in (("guidance", "nash_open_loop"), ("pure_pursuit", "pure_evasion")):
+    for pursuer, evader in (("guidance", "paper_open_loop"), ("pure_pursuit", "pure_evasion")):
         batch = play_batch(pursuer, evader, states, PARAMS, 0.01, 8.0)
         single = [rollout(PARAMS, pursuer, evader, s, 0.01, 8.0).capture_time for s in states]
         np.testing.assert_array_equal(batch.capture_time, single)
@@ -289,14 +289,14 @@ def test_ppo_policy_matches_model_predict(tiny_run: Path) -> None:
 def test_evaluate_command(tiny_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     out = tmp_path / "eval"
     rc = evaluate.main(
-        ["--pairs", f"{tiny_run / 'final.zip'}:nash_open_loop", "guidance:nash_open_loop",
+        ["--pairs", f"{tiny_run / 'final.zip'}:paper_open_loop", "guidance:paper_open_loop",
          "--n-states", "4", "--max-time", "10", "--out", str(out)]
     )  # fmt: skip
     assert rc == 0
     table = (out / "results.md").read_text()
     assert (
-        "| pursuer/final | nash_open_loop | 0.2 |" in table
-        and "| guidance | nash_open_loop |" in table
+        "| pursuer/final | paper_open_loop | 0.2 |" in table
+        and "| guidance | paper_open_loop |" in table
     )
     with open(out / "results.csv") as f:
         rows = list(csv.DictReader(f))
@@ -317,7 +317,7 @@ def test_evaluate_command(tiny_run: Path, tmp_path: Path, monkeypatch: pytest.Mo
     # the pairs ran in two worker processes (the default); one process gives the same file
     serial = tmp_path / "serial"
     rc = evaluate.main(
-        ["--pairs", f"{tiny_run / 'final.zip'}:nash_open_loop", "guidance:nash_open_loop",
+        ["--pairs", f"{tiny_run / 'final.zip'}:paper_open_loop", "guidance:paper_open_loop",
          "--n-states", "4", "--max-time", "10", "--out", str(serial), "--workers", "1",
          "--no-plots"]
     )  # fmt: skip
@@ -329,7 +329,7 @@ def test_evaluate_command(tiny_run: Path, tmp_path: Path, monkeypatch: pytest.Mo
     split = [tmp_path / f"split{k}" for k in (1, 2)]
     for workers, where in zip((1, 2), split, strict=True):
         rc = evaluate.main(
-            ["--pairs", f"{tiny_run / 'final.zip'}:nash_open_loop", "guidance:nash_open_loop",
+            ["--pairs", f"{tiny_run / 'final.zip'}:paper_open_loop", "guidance:paper_open_loop",
              "--n-states", "4", "--max-time", "10", "--out", str(where), "--workers",
              str(workers), "--no-plots"]
         )  # fmt: skip
@@ -377,7 +377,7 @@ def test_mixed_opponent_assigns_rows() -> None:
 
 def test_shaping_potential_is_minus_the_nash_value_table() -> None:
     config = train.load_config("pursuer", overrides={"n_envs": 4})
-    env = train.build_vec_env(config, "pursuer", "nash_open_loop", seed=0)
+    env = train.build_vec_env(config, "pursuer", "paper_open_loop", seed=0)
     env.reset()
     games = env.games
     point = games.params.replace(capture_radius=0.0)  # the table holds the point-capture value
@@ -412,7 +412,7 @@ def test_value_table_is_exact_on_its_grid_and_invariant() -> None:
 def test_guidance_captures_straight_line_evaders() -> None:
     states = core.sample_initial_states(np.random.default_rng(4), PARAMS, 12)
     batch = play_batch(
-        InterceptGuidance(PARAMS, dt=0.01), "nash_open_loop", states, PARAMS, 0.01, 60.0
+        InterceptGuidance(PARAMS, dt=0.01), "paper_open_loop", states, PARAMS, 0.01, 60.0
     )
     assert batch.captured.all()
     ratio = batch.capture_time / value(states, PARAMS)
@@ -559,4 +559,4 @@ def test_table1_and_exploit_refuse_bad_settings() -> None:
     with pytest.raises(SystemExit, match="--dt"):
         table1.main(["--dt", "0"])
     with pytest.raises(SystemExit, match="--random"):
-        exploit.main(["--pursuer", "nash", "--random", "-1"])
+        exploit.main(["--pursuer", "paper_replanned", "--random", "-1"])

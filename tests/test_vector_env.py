@@ -52,10 +52,12 @@ def _opponents():
         import baselines.nash  # noqa: F401
     except ImportError:
         return opponents
-    return [*opponents, pytest.param("nash", id="nash")]
+    return [*opponents, pytest.param("paper_replanned", id="paper_replanned")]
 
 
-STEPS = {"nash": 32}  # the solver is slow on tiny batches: a shorter run (still with resets)
+STEPS = {
+    "paper_replanned": 32
+}  # the solver is slow on tiny batches: a shorter run (still with resets)
 
 
 def _learner_actions(rng, obs, role):

@@ -2,7 +2,7 @@
 
 ```bash
 python -m training.evaluate                       # the shipped PPO agents vs Nash (~1 min, 2 CPUs)
-python -m training.evaluate --pursuers runs/pursuer_s0/best.zip guidance --evaders nash_open_loop
+python -m training.evaluate --pursuers runs/pursuer_s0/best.zip guidance --evaders paper_open_loop
 python -m training.evaluate --cross-play --out docs/eval_crossplay
 ```
 
@@ -57,28 +57,28 @@ DEFAULT_PAIRS = (
     f"{PRETRAINED / 'pursuer_ppo.zip'}:straight_line_open_loop",
     "guidance:straight_line_open_loop",
     "straight_line_open_loop:straight_line_open_loop",
-    f"{PRETRAINED / 'pursuer_ppo.zip'}:nash_open_loop",
-    "guidance:nash_open_loop",
-    "nash_open_loop:nash_open_loop",
-    f"nash:{PRETRAINED / 'evader_ppo.zip'}",
-    "nash:nash_open_loop",
+    f"{PRETRAINED / 'pursuer_ppo.zip'}:paper_open_loop",
+    "guidance:paper_open_loop",
+    "paper_open_loop:paper_open_loop",
+    f"paper_replanned:{PRETRAINED / 'evader_ppo.zip'}",
+    "paper_replanned:paper_open_loop",
 )
 # The opponents a policy given alone (``--pursuers X`` without ``--evaders``, or the converse)
 # is scored against: the expert, the Nash strategies closed and open loop, one heuristic.
-DEFAULT_EVADERS = ("expert", "nash", "nash_open_loop", "pure_evasion")
-DEFAULT_PURSUERS = ("expert", "nash", "nash_open_loop", "guidance")
+DEFAULT_EVADERS = ("expert", "paper_replanned", "paper_open_loop", "pure_evasion")
+DEFAULT_PURSUERS = ("expert", "paper_replanned", "paper_open_loop", "guidance")
 CROSS_PURSUERS = (
     str(PRETRAINED / "pursuer_ppo.zip"),
-    "nash",
-    "nash_governed",
-    "nash_open_loop",
+    "paper_replanned",
+    "paper_governed",
+    "paper_open_loop",
     "guidance",
     "pure_pursuit",
 )
 CROSS_EVADERS = (
     str(PRETRAINED / "evader_ppo.zip"),
-    "nash",
-    "nash_open_loop",
+    "paper_replanned",
+    "paper_open_loop",
     "pure_evasion",
     "straight",
 )
@@ -512,7 +512,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         first = results[0]
         params = GameParams(capture_radius=first.radius)
         nash = play_batch(
-            "nash_open_loop", "nash_open_loop", first.result.initial_states[:4], params, args.dt,
+            "paper_open_loop", "paper_open_loop", first.result.initial_states[:4], params, args.dt,
             args.max_time, record=4,
         )  # fmt: skip
         plot_trajectories(out / "trajectories.png", first, nash, params)

@@ -21,7 +21,7 @@ to ``n_timesteps``: a run killed outright loses at most the iterations since its
 checkpoint.
 
 A checkpoint's modules play as :mod:`pe_env` policies (:class:`training.rllib_policy.RLlibPolicy`),
-so ``python -m training.evaluate --pairs rllib:runs/rllib_both/final:nash`` scores them.
+so ``python -m training.evaluate --pairs rllib:runs/rllib_both/final:paper_replanned`` scores them.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 ```bash
 python -m training.train --role pursuer --seed 0 --run-dir runs/pursuer_s0
-python -m training.train --role evader --opponent nash --set n_timesteps=500000 ppo.gamma=0.99
+python -m training.train --role evader --opponent expert --set n_timesteps=500000 ppo.gamma=0.99
 python -m training.train --resume runs/pursuer_s0            # latest checkpoint of that run
 python -m training.train --self-play --rounds 4 --run-dir runs/selfplay
 ```

@@ -29,7 +29,7 @@ pe_env/Pursuer-v1:
   # no "straight" (a memoryless pursuer cannot tell a random line's heading from the
   # state) and starts at 1-5 m (the close-range states carry the mean T/V; validation still draws
   # from the evaluation's 1-10 m): mean T/V 1.064-1.073 on four seeds (1.074-1.133 before)
-  opponent: [nash_open_loop, pure_evasion, nash_open_loop]
+  opponent: [paper_open_loop, pure_evasion, paper_open_loop]
   n_envs: 64
   n_timesteps: 2000000
   shaping: nash_table
@@ -64,7 +64,7 @@ pe_env/Pursuer-v1:
   self_play: {mix: 0.5}
 
 pe_env/Evader-v1:
-  opponent: nash
+  opponent: paper_replanned
   n_envs: 64
   n_timesteps: 2000000
   shaping: nash_table

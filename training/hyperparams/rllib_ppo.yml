@@ -43,7 +43,7 @@ both:
   checkpoint: {freq: 10, keep: 3}
 
 pursuer:
-  opponent: nash_open_loop
+  opponent: paper_open_loop
   n_timesteps: 1000000
   env:
     dt: 0.05
@@ -68,7 +68,7 @@ pursuer:
   checkpoint: {freq: 10, keep: 3}
 
 evader:
-  opponent: nash
+  opponent: paper_replanned
   n_timesteps: 1000000
   env:
     dt: 0.05
