@@ -15,6 +15,8 @@ import pytest
 
 from baselines import hji
 from baselines.exploit import random_states
+from baselines.hji.grid import time_unit
+from baselines.hji.step import step_matrix
 from pe_env import SCENARIOS, GameParams
 from pe_env.policy import make_policy
 from pe_env.rollout import batch_rollout
@@ -75,9 +77,9 @@ def test_numpy_step_matches_the_kernel_fixed_point(coarse):
     vpar = -coarse.params.pursuer_max_speed + coarse.dv * j
     vperp = coarse.dv * k
     for which, pick in (("upper", lambda m: m.max(axis=2).min(axis=1)), ("lower", None)):
-        m = hji._step_matrix(coarse, which, rho, vpar, vperp)
+        m = step_matrix(coarse, which, rho, vpar, vperp)
         w = m.max(axis=2).min(axis=1) if pick else m.min(axis=1).max(axis=1)
-        times = -hji._time_unit(coarse.params) * np.log1p(-w)
+        times = -time_unit(coarse.params) * np.log1p(-w)
         node = getattr(coarse, which)[i, j, k]
         assert np.max(np.abs(times - node)) < 20 * TOL
 
@@ -224,7 +226,7 @@ def test_shipped_grids_serve_the_default_game_without_numba(monkeypatch):
     """feedback_value and the policies interpolate a shipped grid with NumPy alone; solving
     without numba is a clear ImportError."""
     monkeypatch.setitem(sys.modules, "numba", None)
-    monkeypatch.delitem(sys.modules, "baselines._hji_kernels", raising=False)
+    monkeypatch.delitem(sys.modules, "baselines.hji._kernels", raising=False)
     params = GameParams()
     fv = hji.feedback_value(random_states(4, seed=2), params)
     assert np.all(np.isfinite(fv.upper)) and np.all(fv.lower <= fv.upper + 1e-6)
