@@ -33,8 +33,8 @@ How a first hit is found, rigorously up to a polygon error that is then removed:
   zoom converges to the jump).
 
 The capture radius enters only through ``g`` (distance minus r) and the bounds, so ``r > 0`` is the
-dilated game of ``baselines.nash`` ("Capture radius"); ``tests/test_nash.py`` checks this first hit
-against a naive evaluation of the definition (the first time on a fine grid at which some
+dilated game of ``baselines.nash`` ("Capture radius"); ``tests/baselines/test_nash.py`` checks this
+first hit against a naive evaluation of the definition (the first time on a fine grid at which some
 bang-coast trajectory is within r of the evader) and the value against a closed form.
 
 Cost: a few tenths of a second per state (vectorised over the evader headings and over a batch of

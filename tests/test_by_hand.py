@@ -14,14 +14,12 @@ import pytest
 
 from baselines.guidance import InterceptGuidance
 from baselines.policies import GovernedNashPursuer, NashPursuer, PureEvasion
-from pe_env import GameParams
 from pe_env.core import observe, state_from_observation, transition
 from pe_env.params import SCENARIOS
 from pe_env.rollout import batch_rollout
-
-PARAMS = GameParams()  # the default game: Scenario II's bounds, capture radius 0.2
-DT = 0.01
-X0 = SCENARIOS["II"].initial_state
+from tests._common import DEFAULT_GAME as PARAMS  # Scenario II's bounds, capture radius 0.2
+from tests._common import DT
+from tests._common import X0_II as X0
 
 
 def _play(pursuer, evader, x0, *, canonical=False, reset=True, max_time=30.0):
@@ -98,17 +96,6 @@ def test_a_truncated_episode_ends_at_max_time_exactly():
     assert np.all(truncated) and np.all(infos["time"] == 60.0)
 
 
-def test_the_opponent_tables_list_every_registered_name():
-    from pathlib import Path
-
-    import pe_env.policy
-
-    readme = (Path(__file__).parents[1] / "README.md").read_text()
-    for name in pe_env.registered_opponents():
-        assert f'``"{name}"``' in pe_env.policy.__doc__, name
-        assert f'`"{name}"`' in readme, name
-
-
 def test_point_capture_is_refused_by_envs_and_rollouts_and_taken_by_the_solver():
     import gymnasium as gym
 
@@ -123,14 +110,3 @@ def test_point_capture_is_refused_by_envs_and_rollouts_and_taken_by_the_solver()
     with pytest.raises(ValueError, match="point capture"):
         batch_rollout(paper, "nash", "pure_evasion", X0[None], dt=DT)
     assert float(solve(X0, paper).capture_time) == pytest.approx(5.4073, abs=1e-4)
-
-
-def test_a_policy_object_of_the_wrong_role_is_refused():
-    import gymnasium as gym
-
-    from baselines.policies import PurePursuit
-
-    with pytest.raises(ValueError, match="pursuer"):
-        gym.make("pe_env/Pursuer-v1", opponent=PurePursuit(PARAMS))  # a pursuer as the evader
-    with pytest.raises(ValueError, match="pursuer"):
-        batch_rollout(PARAMS, PureEvasion(PARAMS), PurePursuit(PARAMS), X0[None], dt=DT)

@@ -1,15 +1,16 @@
-"""The README's Python snippets run as written, and print the numbers their comments give."""
+"""The README: its Python snippets run as written and print the numbers their comments give, the
+quickstart runs, and the opponents table lists every registered name (as pe_env.policy's does)."""
 
 from __future__ import annotations
 
 import contextlib
 import io
 import re
-from pathlib import Path
 
 import pytest
 
-README = Path(__file__).parents[1] / "README.md"
+from tests._common import README
+
 BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
 NUMBER = re.compile(r"-?\d+\.\d+")
 
@@ -43,3 +44,22 @@ def test_readme_snippet_runs_and_prints_what_it_says(code, tmp_path, monkeypatch
             decimals = len(claim.split(".")[1])
             value = float(NUMBER.findall(line)[0])
             assert round(value, decimals) == pytest.approx(float(claim), abs=0.6 * 10**-decimals)
+
+
+def test_readme_quickstart_runs(readme_text):
+    """The README's quickstart code blocks run as printed."""
+    quickstart = readme_text.split("## Quickstart", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```python\n(.*?)```", quickstart, flags=re.S)
+    assert len(blocks) >= 2
+    namespace: dict = {}
+    for block in blocks:
+        exec(block, namespace)
+    assert namespace["infos"]["pursuer"]["capture_time"] is not None
+
+
+def test_the_opponent_tables_list_every_registered_name(readme_text):
+    import pe_env.policy
+
+    for name in pe_env.registered_opponents():
+        assert f'``"{name}"``' in pe_env.policy.__doc__, name
+        assert f'`"{name}"`' in readme_text, name

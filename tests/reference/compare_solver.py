@@ -6,7 +6,7 @@ Usage::
     python -m tests.reference.compare_solver --states 200000 --radius 0.2 --radius-states 20000
     python -m tests.reference.compare_solver --settle 5          # the worst 5 by brute force
 
-The states come from every family the tests know (``tests/test_nash.py``'s ``make_states``
+The states come from every family the tests know (``tests/baselines/test_nash.py``'s ``make_states``
 families under its five parameter sets, the benchmark's mixed batch, the same batch advanced by
 one re-planning step, and the environment's default start states), in equal shares. For each
 family it prints the largest relative difference of the values and how many states differ by
@@ -26,8 +26,8 @@ import numpy as np
 from baselines import nash
 from pe_env import core
 from pe_env.params import GameParams
+from tests.baselines.test_nash import P_FAST, P_I, P_II, P_SLOW, P_WIDE, make_states
 from tests.reference import nash_numpy
-from tests.test_nash import P_FAST, P_I, P_II, P_SLOW, P_WIDE, make_states
 
 KINDS = ("broad", "close", "cap", "behind", "end", "nearcap", "far")
 PARAMS = {"II": P_II, "I": P_I, "fast": P_FAST, "slow": P_SLOW, "wide": P_WIDE}

@@ -1,5 +1,6 @@
 """The NumPy implementation of the solver that ``baselines.nash``'s compiled kernels replaced,
-kept as the tests' oracle (``tests/test_nash.py``, ``python -m tests.reference.compare_solver``,
+kept as the tests' oracle (``tests/baselines/test_nash.py``,
+``python -m tests.reference.compare_solver``,
 ``python benchmarks/bench_solver.py --compare tests/reference/nash_numpy.py``).
 
 It computes the same quantity by the same three tiers (grid, certificate, full search) and, with

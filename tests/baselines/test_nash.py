@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -30,6 +31,7 @@ from baselines.nash import (
 )
 from baselines.numerics import quartic_roots_batch
 from pe_env.params import SCENARIOS, GameParams
+from tests._common import SCENARIO_II_POINT as P_II
 from tests.bruteforce import bang_coast_position, brute_force_value
 
 REL_TOL = 1e-5
@@ -99,7 +101,6 @@ def make_states(kind: str, n: int, seed: int, params: GameParams) -> np.ndarray:
 
 
 # (family, states, seed, params): 260 states, both cases, five parameter sets.
-P_II = SCENARIOS["II"].params
 P_I = SCENARIOS["I"].params
 P_FAST = GameParams(1.0, 4.0, 0.3, 0.0)
 P_SLOW = GameParams(0.5, 1.2, 1.0, 0.0)
@@ -775,3 +776,56 @@ def test_kernels_load_from_the_disk_cache_in_a_second_process():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     misses, hits = (int(z) for z in out.stdout.split())
     assert misses == 0 and hits >= 1
+
+
+# ------------------------------------------------------------------------------------------
+# Outside the domain, and random input: a valid value or a clear error
+# ------------------------------------------------------------------------------------------
+
+
+def test_solve_outside_its_domain_is_a_clear_error():
+    p = GameParams()
+    with pytest.raises(ValueError, match="exceeds pursuer_max_speed"):
+        solve([0, 0, 2.01, 0, 5, 0], p)
+    with pytest.raises(ValueError, match="exceeds pursuer_max_speed"):
+        solve([[0, 0, 10.0, 0, 5, 0]], p.replace(capture_radius=0.1 + 0.2))
+    assert solve([0, 0, 2.0, 0, 5, 0], p).capture_time == pytest.approx(3.2)  # on the cap: fine
+    with pytest.raises(ValueError, match="evader_max_speed / pursuer_max_speed"):
+        solve([0, 0, 0, 1, 5, 5], GameParams(1.0, 2.0, 1e-8, 0.0))
+    with pytest.raises(ValueError, match="natural lengths"):
+        solve([0, 0, 0, 1, 1e155, 0], p)
+    with pytest.raises(TypeError, match="GameParams"):
+        solve([0, 0, 0, 1, 5, 5], None)
+    # the edges of the domain give finite values
+    assert math.isfinite(solve([0, 0, 0, 1, 5, 5], GameParams(1.0, 2.0, 2e-6, 0.0)).capture_time)
+    assert math.isfinite(solve([0, 0, 0, 1, 1e100, 0], p).capture_time)
+
+
+_states = st.lists(
+    st.one_of(st.floats(-1e12, 1e12), st.floats(allow_nan=True, allow_infinity=True)),
+    min_size=6,
+    max_size=6,
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    state=_states,
+    accel=st.floats(1e-3, 1e3),
+    vmax=st.floats(1e-3, 1e3),
+    ratio=st.floats(1e-7, 0.999),
+    radius=st.one_of(st.just(0.0), st.floats(1e-6, 10.0)),
+)
+def test_solve_returns_a_valid_value_or_refuses(state, accel, vmax, ratio, radius):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # games below their side-step radius
+        params = GameParams(accel, vmax, max(vmax * ratio, 1e-9), radius)
+    x = np.array(state)
+    x[2:4] = np.clip(x[2:4], -vmax, vmax) * (0.7 if np.all(np.isfinite(x[2:4])) else 1.0)
+    try:
+        sol = solve(x, params)
+    except (ValueError, TypeError):
+        return
+    assert math.isfinite(sol.capture_time) and sol.capture_time >= 0.0
+    assert math.isfinite(sol.pursuer_heading) and math.isfinite(sol.evader_heading)
+    assert np.all(np.isfinite(sol.capture_point))

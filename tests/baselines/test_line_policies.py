@@ -12,11 +12,10 @@ from baselines.line_policies import (
     StraightLinePursuerOpenLoop,
 )
 from baselines.straight_line import straight_line_value
-from pe_env import SCENARIOS, GameParams, make_policy
+from pe_env import make_policy
 from pe_env.rollout import batch_rollout, rollout
-
-PARAMS = GameParams()
-X0 = SCENARIOS["II"].initial_state
+from tests._common import DEFAULT_GAME as PARAMS
+from tests._common import X0_II as X0
 
 
 def test_the_open_loop_pair_ends_at_the_straight_line_value():

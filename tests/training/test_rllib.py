@@ -15,7 +15,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,11 +25,11 @@ pytest.importorskip("ray.rllib")
 from pe_env import GameParams, parallel_env  # noqa: E402
 from pe_env.policy import make_policy  # noqa: E402
 from pe_env.rllib_env import PursuitEvasionMultiAgentEnv, game_features  # noqa: E402
+from tests._common import ROOT  # noqa: E402
 from training import rllib as trainer  # noqa: E402
 from training.common import CheckpointError, make_opponent, play_batch, policy_name  # noqa: E402
 from training.rllib_policy import RLlibPolicy  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 # A tiny run: short episodes, small batches, one epoch; every iteration checkpointed.
 TINY = {
     "n_timesteps": 600,

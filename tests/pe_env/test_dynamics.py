@@ -25,9 +25,8 @@ from pe_env.dynamics import (
     step_one,
     time_to_max_speed,
 )
-from pe_env.params import SCENARIOS, GameParams
-
-SCENARIO_II = SCENARIOS["II"].params  # ā = 1, v̄_P = 2, v̄_E = 0.5, point capture
+from pe_env.params import GameParams
+from tests._common import SCENARIO_II_POINT as SCENARIO_II  # ā = 1, v̄_P = 2, v̄_E = 0.5
 
 
 def reference_motion(p0, v0, u, times, vmax):

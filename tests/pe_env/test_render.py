@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-import os
-
-os.environ["SDL_VIDEODRIVER"] = "dummy"  # human mode without a display
-
 import numpy as np
 import pytest
 
 from pe_env import GameParams, PursuerEnv, parallel_env
+from tests._common import DEFAULT_GAME as PARAMS
 
-PARAMS = GameParams(capture_radius=0.2)
 START = [0.0, 0.0, 0.0, 1.0, 3.0, 2.0]
 ACTIONS = {"pursuer": np.array([1.0, 0.5]), "evader": np.array([0.3, -1.0])}
 

@@ -1,40 +1,25 @@
-"""The Gymnasium role environments and the opponent registry."""
+"""The Gymnasium role environments (:mod:`pe_env.role_env`): one role against an opponent, through
+``gymnasium.make``, Gymnasium's and SB3's env checkers and a PPO smoke run."""
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import data_equivalence
+from gymnasium.utils.env_checker import check_env, data_equivalence
 
-import pe_env
-from pe_env import SCENARIOS, EvaderEnv, GameParams, PursuerEnv, parallel_env
+from pe_env import EvaderEnv, PursuerEnv, parallel_env
 from pe_env.policy import (
-    RandomPolicy,
     StraightPolicy,
     make_policy,
-    register_opponent,
-    registered_opponents,
 )
+from tests._common import RADIUS_005_GAME as PARAMS
+from tests._common import Recorder
 
-PARAMS = GameParams(capture_radius=0.05)
 FAR = [0.0, 0.0, 0.0, 0.0, 9.0, 0.0]
-
-
-class Recorder:
-    """A policy object that stands still and records what it is given."""
-
-    def __init__(self):
-        self.resets, self.states = [], []
-
-    def reset(self, states, mask=None):
-        self.resets.append(np.array(states))
-
-    def act(self, states):
-        self.states.append(np.array(states))
-        return np.zeros(2)
 
 
 class Constant(Recorder):
@@ -161,87 +146,6 @@ def test_straight_opponents_keep_the_line_of_sight_at_reset():
     np.testing.assert_allclose(env.state()[4:6], [4.0 + 0.03, 5.0 + 0.04])
 
 
-def test_random_policy_draws_in_the_unit_disk_in_both_shapes():
-    policy = RandomPolicy(seed=0)
-    batch = policy.act(np.zeros((1000, 6)))
-    assert batch.shape == (1000, 2)
-    assert np.linalg.norm(batch, axis=1).max() <= 1.0
-    assert np.linalg.norm(batch, axis=1).mean() == pytest.approx(2 / 3, abs=0.03)
-    assert policy.act(np.zeros(6)).shape == (2,)
-    policy.seed(1)
-    first = policy.act(np.zeros(6))
-    policy.seed(1)
-    np.testing.assert_array_equal(policy.act(np.zeros(6)), first)
-
-
-def test_registry_names_errors_and_lazy_imports():
-    assert {"random", "straight", "nash", "nash_open_loop", "pure_pursuit", "pure_evasion"} <= set(
-        registered_opponents()
-    )
-    with pytest.raises(ValueError, match=r"unknown opponent 'nashh'.*nash"):
-        PursuerEnv(opponent="nashh")
-    with pytest.raises(ValueError, match="no evader policy"):
-        make_policy("pure_pursuit", "evader", PARAMS)
-    with pytest.raises(ValueError, match="no pursuer policy"):
-        make_policy("pure_evasion", "pursuer", PARAMS)
-    with pytest.raises(TypeError, match="act"):
-        PursuerEnv(opponent=object())
-    with pytest.raises(TypeError, match=r"instance, e.g. StraightPolicy\(params\)"):
-        PursuerEnv(opponent=StraightPolicy)
-    with pytest.raises(ValueError, match="role"):
-        make_policy("random", "referee", PARAMS)
-
-    register_opponent("ghost", "pe_env_no_such_module:Ghost", None)
-    try:
-        with pytest.raises(ImportError, match=r"'ghost'.*pe_env_no_such_module"):
-            EvaderEnv(opponent="ghost")
-    finally:
-        pe_env.policy._REGISTRY.pop("ghost")
-    with pytest.raises(ValueError, match="module:attr"):
-        register_opponent("bad", "no colon here", None)
-
-
-def test_registered_factory_gets_params_dt_and_kwargs():
-    seen = {}
-
-    def factory(params, **kwargs):
-        seen.update(params=params, **kwargs)
-        return Recorder()
-
-    register_opponent("recorded", "pe_env.policy:StraightPolicy", factory)
-    try:
-        env = PursuerEnv(opponent="recorded", params=PARAMS, dt=0.02, opponent_kwargs={"k": 3})
-        assert seen == {"params": PARAMS, "dt": 0.02, "k": 3}
-        EvaderEnv(opponent="recorded", params=PARAMS)  # lazy "module:attr" resolution
-        # A scenario switches the bounds: the named opponent is rebuilt for them.
-        env.reset(options={"scenario": "II"})
-        assert seen["params"] == SCENARIOS["II"].params.replace(capture_radius=0.05)
-        assert env.params == seen["params"]
-    finally:
-        pe_env.policy._REGISTRY.pop("recorded")
-
-
-def test_factories_without_dt_are_called_without_it():
-    class ParamsOnly(Recorder):
-        def __init__(self, params):
-            super().__init__()
-            self.params = params
-
-    register_opponent("params_only", ParamsOnly, lambda params: ParamsOnly(params))
-    try:
-        assert PursuerEnv(opponent="params_only", params=PARAMS).opponent.params == PARAMS
-        assert EvaderEnv(opponent="params_only", params=PARAMS).opponent.params == PARAMS
-        with pytest.raises(TypeError):
-            make_policy("params_only", "pursuer", PARAMS, seed=1)  # other kwargs are not dropped
-    finally:
-        pe_env.policy._REGISTRY.pop("params_only")
-
-
-def test_make_policy_returns_objects_as_given():
-    policy = Recorder()
-    assert make_policy(policy, "evader", PARAMS, dt=0.01) is policy
-
-
 def test_role_env_through_gymnasium_make_exposes_params_and_state():
     env = gym.make("pe_env/Evader-v0", opponent="straight", params=PARAMS, max_time=1.0)
     env.reset(options={"state": FAR})
@@ -254,3 +158,27 @@ def test_role_env_through_gymnasium_make_exposes_params_and_state():
         if terminated or truncated:
             break
     assert truncated and steps == 100
+
+
+@pytest.mark.parametrize("env_id", ["pe_env/Pursuer-v1", "pe_env/Evader-v1"])
+@pytest.mark.parametrize("opponent", ["straight", "random"])
+def test_gymnasium_and_sb3_check_env(env_id, opponent):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gym.make(env_id, opponent=opponent, params=PARAMS)
+        check_env(env.unwrapped)  # also makes the env in each render mode and closes it twice
+        sb3_check_env(env.unwrapped)
+        env.close()
+
+
+def test_sb3_ppo_smoke_run():
+    """A few PPO updates through Monitor and DummyVecEnv (infos carry None before capture)."""
+    from stable_baselines3 import PPO
+
+    env = gym.make("pe_env/Evader-v1", opponent="straight", params=PARAMS, dt=0.1, max_time=3.0)
+    model = PPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=1, device="cpu", seed=0)
+    model.learn(128)
+    action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
+    assert env.action_space.shape == action.shape

@@ -15,11 +15,11 @@ from baselines.policies import (
     PureEvasion,
     PurePursuit,
 )
-from pe_env import SCENARIOS, GameParams
+from pe_env import SCENARIOS
 from pe_env.policy import make_policy
 from pe_env.rollout import rollout
+from tests._common import DEFAULT_GAME as PARAMS  # āP 1, v̄P 2, v̄E 0.5, radius 0.2
 
-PARAMS = GameParams(pursuer_max_accel=1.0, pursuer_max_speed=2.0, evader_max_speed=0.5)
 ALL = (
     NashPursuer,
     PaperNashPursuer,

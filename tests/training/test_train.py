@@ -1,17 +1,15 @@
-"""PPO training and evaluation: tiny end-to-end runs of the real scripts, checkpoints, resume,
-signals, the corrupt-checkpoint error, and the evaluation rollout against pe_env.rollout."""
+"""PPO training (:mod:`training.train`): tiny end-to-end runs of the real script, checkpoints,
+resume, signals, self-play, the opponents and settings, run directories."""
 
 from __future__ import annotations
 
 import csv
 import dataclasses
 import json
-import os
 import signal
 import subprocess
 import sys
 import time
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -19,59 +17,17 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from baselines.guidance import InterceptGuidance, intercept_point
 from baselines.nash import value
-from baselines.straight_line import straight_line_value
-from baselines.truth import game_value
 from pe_env import GameParams, core
-from pe_env.rollout import rollout
+from tests._common import DEFAULT_GAME, ROOT
+from tests.training._tiny import TINY
 from training import evaluate, train
 from training.common import (
     CheckpointError,
     PPOPolicy,
     checkpoint_paths,
     load_ppo,
-    play_batch,
 )
-
-ROOT = Path(__file__).resolve().parents[1]
-PARAMS = GameParams()
-# A tiny configuration: 8 envs, 5 s episodes, validation on 6 states every 1024 steps.
-TINY = [
-    "n_envs=8",
-    "n_timesteps=3072",
-    "env_kwargs.max_time=5.0",
-    "ppo.n_steps=128",
-    "ppo.batch_size=256",
-    "ppo.n_epochs=1",
-    "eval.freq=1024",
-    "eval.n_states=6",
-    "eval.max_time=5.0",
-    "checkpoint.freq=1024",
-    "checkpoint.keep=2",
-]
-
-
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    run_dir = tmp_path_factory.mktemp("run") / "pursuer"
-    rc = train.main(
-        [
-            "--role",
-            "pursuer",
-            "--seed",
-            "3",
-            "--run-dir",
-            str(run_dir),
-            "--no-progress",
-            "--set",
-            *TINY[:4],
-            "--set",  # repeated: both groups apply (test_tiny_run_writes_everything checks)
-            *TINY[4:],
-        ]
-    )
-    assert rc == 0
-    return run_dir
 
 
 def test_tiny_run_writes_everything(tiny_run: Path) -> None:
@@ -101,20 +57,6 @@ def test_tiny_run_writes_everything(tiny_run: Path) -> None:
     assert any((tiny_run / "tb").rglob("events.out.tfevents.*"))
 
 
-def test_shipped_models_load_against_default_envs() -> None:
-    import gymnasium as gym
-
-    for role, env_id in (("pursuer", "pe_env/Pursuer-v1"), ("evader", "pe_env/Evader-v1")):
-        path = ROOT / "training" / "pretrained" / f"{role}_ppo.zip"
-        if not path.exists():
-            pytest.skip(f"{path} not shipped")
-        env = gym.make(env_id)
-        model = load_ppo(path, env=env)  # SB3 checks the spaces against the env's
-        obs, _ = env.reset(seed=0)
-        action, _ = model.predict(obs, deterministic=True)
-        assert env.action_space.contains(action.astype(np.float32))
-
-
 def test_resume_continues_counter_and_schedule(tiny_run: Path, tmp_path: Path) -> None:
     import shutil
 
@@ -142,26 +84,6 @@ def test_resume_continues_counter_and_schedule(tiny_run: Path, tmp_path: Path) -
     with open(run_dir / "curve.csv") as f:
         steps = [int(r["timesteps"]) for r in csv.DictReader(f)]
     assert steps == [1024, 2048, 3072, 3072, 4096]  # the old curve kept, the resumed one appended
-
-
-def test_corrupt_checkpoint_gives_clear_error(tiny_run: Path, tmp_path: Path) -> None:
-    good = tiny_run / "ckpt_0000003072.zip"
-    bad = tmp_path / "ckpt_0000003072.zip"
-    data = good.read_bytes()
-    bad.write_bytes(data[: len(data) // 2])  # truncated mid-write
-    with pytest.raises(CheckpointError, match="truncated or corrupt"):
-        load_ppo(bad)
-    garbage = tmp_path / "garbage.zip"
-    garbage.write_bytes(b"not a zip at all")
-    with pytest.raises(CheckpointError, match="truncated or corrupt"):
-        load_ppo(garbage)
-    with pytest.raises(CheckpointError, match="does not exist"):
-        load_ppo(tmp_path / "missing.zip")
-    # through the command: exit code 2, nothing written beside the bad file
-    (tmp_path / "run.json").write_text((tiny_run / "run.json").read_text())
-    listing = sorted(p.name for p in tmp_path.iterdir())
-    assert train.main(["--resume", str(bad), "--no-progress"]) == 2
-    assert sorted(p.name for p in tmp_path.iterdir()) == listing
 
 
 def test_sigterm_saves_a_checkpoint(tmp_path: Path) -> None:
@@ -252,98 +174,10 @@ def test_mixed_policy_rows_and_one_call_per_distinct_policy() -> None:
     assert (frozen.calls, other.calls) == (1, 1)
 
 
-def test_play_batch_equals_rollout(tiny_run: Path) -> None:
-    states = core.sample_initial_states(np.random.default_rng(11), PARAMS, 5)
-    for pursuer, evader in (("guidance", "nash_open_loop"), ("pure_pursuit", "pure_evasion")):
-        batch = play_batch(pursuer, evader, states, PARAMS, 0.01, 8.0)
-        single = [rollout(PARAMS, pursuer, evader, s, 0.01, 8.0).capture_time for s in states]
-        np.testing.assert_array_equal(batch.capture_time, single)
-    # memoryless pairs drop ended games from the batch: the games stay the same to the bit
-    wide = GameParams(capture_radius=0.8)
-    states = core.sample_initial_states(np.random.default_rng(12), wide, 8)
-    batch = play_batch("pure_pursuit", "pure_evasion", states, wide, 0.01, 8.0)
-    single = [
-        rollout(wide, "pure_pursuit", "pure_evasion", s, 0.01, 8.0).capture_time for s in states
-    ]
-    assert 4 <= np.isfinite(batch.capture_time).sum() < 8  # half end early, the rest go on
-    np.testing.assert_array_equal(batch.capture_time, single)
-    ppo = PPOPolicy(tiny_run / "final.zip", "pursuer")
-    batch = play_batch(ppo, "straight", states, PARAMS, 0.01, 3.0)
-    single = [rollout(PARAMS, ppo, "straight", s, 0.01, 3.0).capture_time for s in states]
-    assert len(single) == 8
-    np.testing.assert_array_equal(batch.capture_time, single)
-
-
-def test_ppo_policy_matches_model_predict(tiny_run: Path) -> None:
-    ppo = PPOPolicy(tiny_run / "final.zip", "pursuer")
-    states = core.sample_initial_states(np.random.default_rng(5), PARAMS, 32)
-    obs = core.observe(states).astype(np.float32)
-    expected, _ = ppo.model.predict(obs, deterministic=True)
-    # the direct path to the Gaussian head's mean is the one taken, and it is predict's own
-    assert ppo._plain_mean
-    np.testing.assert_array_equal(ppo.act(states), expected.astype(np.float64))
-    ppo._plain_mean = False
-    np.testing.assert_array_equal(ppo.act(states), expected.astype(np.float64))
-
-
-def test_evaluate_command(tiny_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    out = tmp_path / "eval"
-    rc = evaluate.main(
-        ["--pairs", f"{tiny_run / 'final.zip'}:nash_open_loop", "guidance:nash_open_loop",
-         "--n-states", "4", "--max-time", "10", "--out", str(out)]
-    )  # fmt: skip
-    assert rc == 0
-    table = (out / "results.md").read_text()
-    assert (
-        "| pursuer/final | nash_open_loop | 0.2 |" in table
-        and "| guidance | nash_open_loop |" in table
-    )
-    with open(out / "results.csv") as f:
-        rows = list(csv.DictReader(f))
-    assert len(rows) == 8
-    states = evaluate.evaluation_states(4, evaluate.EVAL_SEED, PARAMS)
-    guidance = [r for r in rows if r["pursuer"] == "guidance"]
-    truth = game_value(states, PARAMS)
-    exact = straight_line_value(states, PARAMS).capture_time  # V_r: the exact straight line
-    np.testing.assert_allclose([float(r["V_r"]) for r in guidance], exact)
-    np.testing.assert_allclose(truth.straight_line, exact)
-    np.testing.assert_allclose([float(r["W"]) for r in guidance], truth.value)
-    for r in guidance:
-        assert float(r["ratio"]) == pytest.approx(float(r["T"]) / float(r["V_r"]))
-        assert float(r["ratio_W"]) == pytest.approx(float(r["T"]) / float(r["W"]))
-    assert (out / "ratio_hist.png").stat().st_size > 0 and (
-        out / "trajectories.png"
-    ).stat().st_size > 0
-    # the pairs ran in two worker processes (the default); one process gives the same file
-    serial = tmp_path / "serial"
-    rc = evaluate.main(
-        ["--pairs", f"{tiny_run / 'final.zip'}:nash_open_loop", "guidance:nash_open_loop",
-         "--n-states", "4", "--max-time", "10", "--out", str(serial), "--workers", "1",
-         "--no-plots"]
-    )  # fmt: skip
-    assert rc == 0
-    assert (serial / "results.csv").read_text() == (out / "results.csv").read_text()
-    # batches of 2 states shared by the workers: merged in order; the guidance games (row by row
-    # in NumPy) are the same to the bit as in one batch
-    monkeypatch.setattr(evaluate, "CHUNK", 2)
-    split = [tmp_path / f"split{k}" for k in (1, 2)]
-    for workers, where in zip((1, 2), split, strict=True):
-        rc = evaluate.main(
-            ["--pairs", f"{tiny_run / 'final.zip'}:nash_open_loop", "guidance:nash_open_loop",
-             "--n-states", "4", "--max-time", "10", "--out", str(where), "--workers",
-             str(workers), "--no-plots"]
-        )  # fmt: skip
-        assert rc == 0
-    assert (split[0] / "results.csv").read_text() == (split[1] / "results.csv").read_text()
-    with open(split[1] / "results.csv") as f:
-        chunked = [r for r in csv.DictReader(f) if r["pursuer"] == "guidance"]
-    assert chunked == guidance
-
-
 def test_validation_and_evaluation_sets_differ() -> None:
     config = train.load_config("pursuer")
     val = train.validation_states(config, train.final_params(config))
-    ev = evaluate.evaluation_states(len(val), evaluate.EVAL_SEED, PARAMS)
+    ev = evaluate.evaluation_states(len(val), evaluate.EVAL_SEED, DEFAULT_GAME)
     assert not np.isclose(val[:, None, :], ev[None, :, :]).all(axis=2).any()
 
 
@@ -363,8 +197,8 @@ def test_config_overrides_and_errors() -> None:
 
 
 def test_mixed_opponent_assigns_rows() -> None:
-    opponent = train.build_opponent(["straight", "pure_evasion"], "pursuer", PARAMS, 0.01)
-    states = core.sample_initial_states(np.random.default_rng(2), PARAMS, 6)
+    opponent = train.build_opponent(["straight", "pure_evasion"], "pursuer", DEFAULT_GAME, 0.01)
+    states = core.sample_initial_states(np.random.default_rng(2), DEFAULT_GAME, 6)
     opponent.reset(states)
     moved = states.copy()
     moved[:, 4:6] += 1.0  # straight keeps its reset heading, pure evasion follows the new line
@@ -383,67 +217,6 @@ def test_shaping_potential_is_minus_the_nash_value_table() -> None:
     point = games.params.replace(capture_radius=0.0)  # the table holds the point-capture value
     np.testing.assert_allclose(games.potentials, -value(games.states, point), atol=0.02)
     assert games.shaping_gamma == config["ppo"]["gamma"]  # as potential-based shaping needs
-
-
-def test_value_table_is_exact_on_its_grid_and_invariant() -> None:
-    from training.common import NashValueTable
-
-    table = NashValueTable(PARAMS, r_max=12.0, n_distance=9, n_speed=5, n_angle=7)
-    rng = np.random.default_rng(8)
-    i, j, k = rng.integers(1, 9, 6), rng.integers(0, 5, 6), rng.integers(0, 7, 6)
-    r, s, a = table.distance[i], table.speed[j], table.angle[k]
-    # grid nodes, rotated by a random angle, reflected (angle -> -angle) and translated
-    turn = rng.uniform(-np.pi, np.pi, 6)
-    sign = rng.choice([-1.0, 1.0], 6)
-    offset = rng.normal(size=(6, 2))
-    states = np.zeros((6, 6))
-    states[:, 0:2] = offset
-    states[:, 2] = s * np.cos(turn + sign * a)
-    states[:, 3] = s * np.sin(turn + sign * a)
-    states[:, 4:6] = offset + r[:, None] * np.stack([np.cos(turn), np.sin(turn)], axis=1)
-    np.testing.assert_allclose(table(states), table.values[i, j, k], rtol=1e-9, atol=1e-9)
-    point = PARAMS.replace(capture_radius=0.0)  # the table holds the point-capture value
-    np.testing.assert_allclose(table(states), value(states, point), rtol=1e-6, atol=1e-6)
-    far = np.array([[0.0, 0.0, 0.0, 0.0, 30.0, 0.0]])  # beyond r_max: the closing speed
-    edge = np.array([[0.0, 0.0, 0.0, 0.0, 12.0, 0.0]])
-    assert table(far)[0] == pytest.approx(table(edge)[0] + 18.0 / 1.5)
-
-
-def test_guidance_captures_straight_line_evaders() -> None:
-    states = core.sample_initial_states(np.random.default_rng(4), PARAMS, 12)
-    batch = play_batch(
-        InterceptGuidance(PARAMS, dt=0.01), "nash_open_loop", states, PARAMS, 0.01, 60.0
-    )
-    assert batch.captured.all()
-    ratio = batch.capture_time / value(states, PARAMS)
-    assert np.median(ratio) < 1.0  # radius 0.1 makes contact earlier than V (point capture)
-    # the intercept point is on both straight paths at the same time
-    p, e = np.zeros((3, 2)), np.array([[3.0, 0.0], [0.0, -2.0], [1.0, 1.0]])
-    w = np.array([[0.5, 0.0], [0.0, 0.3], [-0.2, 0.4]])
-    point, t = intercept_point(p, e, w, 2.0)
-    np.testing.assert_allclose(np.linalg.norm(point - p, axis=1), 2.0 * t)
-    np.testing.assert_allclose(point, e + w * t[:, None])
-
-
-def test_atomic_save_leaves_old_file_on_failure(tmp_path: Path, tiny_run: Path) -> None:
-    from training.common import save_atomic
-
-    model = load_ppo(tiny_run / "final.zip")
-    target = tmp_path / "m.zip"
-    save_atomic(model, target)
-    original = target.read_bytes()
-
-    class Broken:
-        def save(self, f):  # writes half a file, then dies
-            f.write(b"PK\x03\x04 half")
-            raise OSError("disk full")
-
-    with pytest.raises(OSError, match="disk full"):
-        save_atomic(Broken(), target)
-    assert target.read_bytes() == original
-    assert zipfile.is_zipfile(target)
-    assert [p.name for p in tmp_path.iterdir()] == ["m.zip"]
-    os.remove(target)
 
 
 def test_checkpoint_selection_rule() -> None:
@@ -538,25 +311,3 @@ def test_resume_errors_name_what_is_wrong(tiny_run: Path, tmp_path: Path) -> Non
     shutil.copytree(tiny_run, run_dir)
     (run_dir / "run.json").write_text("{ not json")
     assert train.main(["--resume", str(run_dir)]) == 2
-
-
-@pytest.mark.parametrize(
-    "argv",
-    [
-        ["--n-states", "0"],
-        ["--n-states", "-3"],
-        ["--dt", "0"],
-    ],
-)
-def test_evaluate_refuses_bad_settings(argv: list[str], tmp_path: Path) -> None:
-    with pytest.raises(SystemExit, match="must"):
-        evaluate.main(["--pairs", "guidance:straight", "--out", str(tmp_path), *argv])
-
-
-def test_table1_and_exploit_refuse_bad_settings() -> None:
-    from baselines import exploit, table1
-
-    with pytest.raises(SystemExit, match="--dt"):
-        table1.main(["--dt", "0"])
-    with pytest.raises(SystemExit, match="--random"):
-        exploit.main(["--pursuer", "nash", "--random", "-1"])

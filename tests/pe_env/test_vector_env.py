@@ -309,3 +309,26 @@ def test_a_potential_written_for_one_state_is_refused_even_where_the_shape_fits(
     plain = PursuitEvasionVectorEnv(6, "pursuer")
     # the probe draws from its own generator: the envs' starts are kept
     np.testing.assert_array_equal(shaped.reset(seed=0)[0], plain.reset(seed=0)[0])
+
+
+def test_a_masked_seeded_reset_reseeds_only_the_masked_envs():
+    """The batch stays equal to N role envs of which only the masked ones were reset with their
+    seed; the others go on with their own generators."""
+    n = 4
+    vec = pe_env.PursuitEvasionVectorEnv(
+        n, "pursuer", "straight", autoreset_mode=gym.vector.AutoresetMode.DISABLED
+    )
+    singles = [RoleEnv("pursuer", "straight") for _ in range(n)]
+    vec.reset(seed=10)
+    for i, env in enumerate(singles):
+        env.reset(seed=10 + i)
+    mask = np.array([False, True, False, True])
+    obs, _ = vec.reset(seed=50, options={"reset_mask": mask})
+    # envs 1 and 3 restart seeded 50 + i; envs 0 and 2 draw their next start from their own
+    for i in (1, 3):
+        expected, _ = singles[i].reset(seed=50 + i)
+        np.testing.assert_array_equal(obs[i], expected)
+    obs, _ = vec.reset(options={"reset_mask": np.array([True, False, True, False])})
+    for i in (0, 2):
+        expected, _ = singles[i].reset()
+        np.testing.assert_array_equal(obs[i], expected)

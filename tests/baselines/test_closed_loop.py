@@ -19,8 +19,7 @@ from baselines.nash import solve
 from baselines.policies import PaperNashPursuer
 from pe_env import SCENARIOS
 from pe_env.rollout import batch_rollout, rollout
-
-DT = 0.01
+from tests._common import DT
 
 
 def test_batch_rollout_plays_the_same_games_as_rollout():
@@ -109,7 +108,7 @@ def test_nash_pursuer_captures_every_evader_of_the_suite(label, params, states):
     Scenario II: see the next test)."""
     params = params.replace(capture_radius=0.01)
     # Below the side-step radius v̄E²/(2 āP) no pursuer captures the side-step evader
-    # (tests/test_guarantee.py), so it is left out here.
+    # (tests/baselines/test_guarantee.py), so it is left out here.
     kinds = tuple(k for k in SUITE if k != "side-step")
     times = suite_capture_times("nash", states, params, dt=DT, max_time=30.0, kinds=kinds)
     assert set(times) == set(kinds)

@@ -33,8 +33,8 @@ from baselines.policies import NashPursuer, SideStepEvader
 from pe_env import SCENARIOS, GameParams
 from pe_env.policy import make_policy
 from pe_env.rollout import batch_rollout
+from tests._common import DT, SCENARIO_II_RADIUS_02
 
-DT = 0.01
 _EXAMPLES = int(os.environ.get("GUARANTEE_TEST_EXAMPLES", "200"))
 
 
@@ -69,7 +69,7 @@ def _dense_first_time(x: np.ndarray, params: GameParams, n: int = 200001) -> tup
 @pytest.mark.parametrize(
     ("params", "far", "aimed"),
     [
-        (SCENARIOS["II"].params.replace(capture_radius=0.2), 2.0, False),  # side-step radius 0.125
+        (SCENARIO_II_RADIUS_02, 2.0, False),  # side-step radius 0.125
         (SCENARIOS["I"].params.replace(capture_radius=0.15), 4.0, False),
         (GameParams(), 0.4, True),  # radius 0.1, below 0.125: only short horizons
         (
@@ -117,7 +117,7 @@ def test_short_horizon_below_the_side_step_radius_and_none_with_point_capture():
 
 def test_time_bounds_the_straight_line_value_and_mostly_equals_it():
     """A straight-line evader is one of the evaders the guarantee covers: T >= V_r."""
-    params = SCENARIOS["II"].params.replace(capture_radius=0.2)
+    params = SCENARIO_II_RADIUS_02
     x = _states(np.random.default_rng(7), 400, params, far=2.0)
     t = guaranteed_capture_time(x, params)
     x, t = x[np.isfinite(t)][:30], t[np.isfinite(t)][:30]
@@ -199,7 +199,7 @@ def test_a_pursuer_turning_on_its_cap_beats_the_bang_coast_value_and_not_the_low
         assert bound <= sol.capture_time + 1e-9
     # The outer bound contains the bang-coast region, so the bound never exceeds V_r; on random
     # states it is close to it (measured on 100: median 0.998 V_r, lowest 0.936).
-    params = SCENARIOS["II"].params.replace(capture_radius=0.2)
+    params = SCENARIO_II_RADIUS_02
     x = random_states(30, seed=1)
     bound = straight_line_lower_bound(x, params)
     value = solve(x, params).capture_time
@@ -219,7 +219,7 @@ def test_a_pursuer_turning_on_its_cap_beats_the_bang_coast_value_and_not_the_low
 
 
 def test_thrust_is_full_along_minus_the_zero_effort_miss():
-    params = SCENARIOS["II"].params.replace(capture_radius=0.2)
+    params = SCENARIO_II_RADIUS_02
     x = _states(np.random.default_rng(3), 200, params, far=2.0)
     t = guaranteed_capture_time(x, params)
     x, t = x[np.isfinite(t) & (t > 0)], t[np.isfinite(t) & (t > 0)]
@@ -241,7 +241,7 @@ def test_bad_input_is_rejected():
 
 
 def test_nash_pursuer_flies_the_guaranteed_thrust_where_it_exists():
-    params = SCENARIOS["II"].params.replace(capture_radius=0.2)
+    params = SCENARIO_II_RADIUS_02
     x = _states(np.random.default_rng(9), 300, params, far=3.0)
     t = guaranteed_capture_time(x, params)
     sure = np.isfinite(t) & (t > 0)
@@ -255,7 +255,7 @@ def test_nash_pursuer_flies_the_guaranteed_thrust_where_it_exists():
 @pytest.mark.parametrize(
     "params",
     [
-        SCENARIOS["II"].params.replace(capture_radius=0.2),
+        SCENARIO_II_RADIUS_02,
         SCENARIOS["I"].params.replace(capture_radius=0.15),
     ],
     ids=["II-r0.2", "I-r0.15"],

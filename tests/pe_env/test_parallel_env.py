@@ -1,4 +1,5 @@
-"""The parallel environment's behaviour: rewards, episode end, options, bad input, spaces.
+"""The parallel environment (:mod:`pe_env.parallel_env`): rewards, episode end, options, bad
+input, spaces, and PettingZoo's own API, seed and state checkers.
 
 Known answers come from the head-on game: the pursuer starts at rest and thrusts straight at an
 evader standing still at distance d, so first contact (distance r) is at ``ā t²/2 = d - r`` while
@@ -8,12 +9,17 @@ the speed stays below the cap, and after the cap at ``t_cap + (d - r - ā t_cap�
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import data_equivalence
+from pettingzoo.test import parallel_api_test, parallel_seed_test
+from pettingzoo.test.state_test import test_parallel_env as pettingzoo_state_test
 
-from pe_env import SCENARIOS, GameParams, core, parallel_env
+import pe_env
+from pe_env import SCENARIOS, GameParams, core, parallel_env, pursuit_evasion_v1
+from tests._common import RADIUS_005_GAME, strict_warnings
 
 PARAMS = GameParams(
     pursuer_max_accel=1.0, pursuer_max_speed=2.0, evader_max_speed=0.5, capture_radius=0.01
@@ -382,3 +388,37 @@ def test_metadata_and_agents():
     assert penv.state().dtype == np.float64 and penv.state().shape == (6,)
     assert penv.state_space.contains(penv.state())
     assert penv.params == GameParams()
+
+
+def test_parallel_api_test():
+    with warnings.catch_warnings():
+        strict_warnings()
+        parallel_api_test(pursuit_evasion_v1.parallel_env(params=RADIUS_005_GAME), num_cycles=1000)
+        # Short episodes so that both episode ends are exercised.
+        parallel_api_test(
+            pe_env.parallel_env(params=RADIUS_005_GAME, dt=0.1, max_time=2.0), num_cycles=100
+        )
+
+
+def test_parallel_seed_test():
+    with warnings.catch_warnings():
+        strict_warnings()
+        parallel_seed_test(lambda: pe_env.parallel_env(params=RADIUS_005_GAME))
+
+
+def test_pettingzoo_state_test():
+    with warnings.catch_warnings():
+        strict_warnings()
+        pettingzoo_state_test(pe_env.parallel_env(params=RADIUS_005_GAME))
+
+
+def test_parallel_step_refuses_what_is_not_a_dict_of_real_actions():
+    penv = pe_env.parallel_env()
+    penv.reset(seed=0)
+    state = penv.state().copy()
+    for bad in ([np.zeros(2), np.zeros(2)], None, (np.zeros(2),)):
+        with pytest.raises(TypeError, match="dict of actions"):
+            penv.step(bad)
+    with pytest.raises(ValueError, match="pursuer action"):
+        penv.step({"pursuer": np.array([0.3 + 1j, 0.0]), "evader": np.zeros(2)})
+    np.testing.assert_array_equal(penv.state(), state)
