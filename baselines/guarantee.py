@@ -17,7 +17,7 @@ at full power along ``-ξ(T - t)`` (``t``: time elapsed). Along the motion ``dξ
 
 then ``|ξ(τ)| <= R(τ)`` holds to the end, and at ``τ = 0`` it reads ``|xP - xE| <= r``: capture
 by ``T`` against *every* evader (continuous time; in the environment, which holds each action
-for ``dt``, never later than ``T(x0)`` in ``tests/test_guarantee.py``).
+for ``dt``, never later than ``T(x0)`` in ``tests/baselines/test_guarantee.py``).
 :func:`guaranteed_capture_time` returns the smallest such ``T`` (``inf`` where none exists), and
 :func:`guaranteed_thrust` the thrust. Re-planned every step, the smallest ``T``
 falls by at least the time elapsed (the old ``T`` minus ``dt`` stays admissible), so the
@@ -178,8 +178,8 @@ def straight_line_lower_bound(
     environment keeps turning on its cap (thrust across the velocity rotates it;
     :func:`pe_env.dynamics.pursuer_motion`), and reaches points outside that region: a thrust
     direction held for ever catches the paper's Scenario II Nash line 0.8% before its ``V``
-    (``tests/test_guarantee.py``). So ``V_r`` bounds the value from below only where the cap cannot
-    bind before it (:func:`feedback_value_bounds`).
+    (``tests/baselines/test_guarantee.py``). So ``V_r`` bounds the value from below only where
+    the cap cannot bind before it (:func:`feedback_value_bounds`).
 
     The bound: along any direction ``n``, ``d/dt (n·vP) <= āP`` and ``n·vP <= |vP| <= v̄P``, so the
     pursuer's displacement satisfies ``n·(xP(t) - xP) <= h(n, t) = ∫_0^t min(n·vP + āP s, v̄P) ds``

@@ -353,8 +353,8 @@ class NashPursuer:
     :func:`baselines.guarantee.guaranteed_capture_time` ``T`` is finite, the pursuer flies the
     zero-effort-miss law of :mod:`baselines.guarantee` instead of everything above: capture by
     ``T`` against every evader, proved in continuous time (measured in the environment: no
-    capture later than ``T(x0)`` from funnel states, ``tests/test_guarantee.py``). The set where
-    ``T`` is finite is large when the capture radius is at least
+    capture later than ``T(x0)`` from funnel states, ``tests/baselines/test_guarantee.py``). The
+    set where ``T`` is finite is large when the capture radius is at least
     :func:`baselines.guarantee.side_step_radius` (``v̄E²/(2 āP)``) and the pursuer is not near
     its cap; below that radius it covers only the last ~``(v̄E - sqrt(v̄E² - 2 āP r))/āP``
     seconds of an approach (0.28 s in the default game, whose radius 0.1 is below 0.125).

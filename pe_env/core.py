@@ -21,7 +21,7 @@ scalar envs hold their state as a :data:`State` tuple of Python floats and call 
 functions on it: :func:`observe`, :func:`observe_clipped`, :func:`pursuer_reward`,
 :func:`shaping_reward` and :func:`is_truncated` work elementwise on both, and
 :func:`transition_one` is :func:`transition` of one game. Every such pair gives the same bits for
-the same game, which ``tests/test_vector_env.py`` checks.
+the same game, which ``tests/pe_env/test_vector_env.py`` checks.
 """
 
 from __future__ import annotations

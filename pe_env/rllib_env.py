@@ -3,8 +3,8 @@ this module).
 
 :class:`PursuitEvasionMultiAgentEnv` is a thin layer over the PettingZoo parallel env
 (:class:`pe_env.parallel_env.PursuitEvasionParallelEnv`): the same game, step for step and bit
-for bit (``tests/test_rllib.py`` checks it), with what RLlib's new API stack needs and its own
-``ParallelPettingZooEnv`` wrapper gets wrong:
+for bit (``tests/training/test_rllib.py`` checks it), with what RLlib's new API stack needs and
+its own ``ParallelPettingZooEnv`` wrapper gets wrong:
 
 * ``possible_agents``, ``observation_spaces`` and ``action_spaces`` (dicts keyed by agent) are
   set at construction (RLlib's wrapper leaves ``possible_agents`` empty until the first reset);

@@ -8,7 +8,7 @@ Two loops over the one physics (:func:`pe_env.core.transition` and its scalar tw
   per step on the whole batch. Closed-loop experiments with the Nash solver (a few ms per single
   state, ~20k states/s in a batch) must be batched; the closed-loop and exploitability studies
   (``experiments.closed_loop``, ``baselines.exploit``) use it. Both give the same capture times, bit
-  for bit, for the same game (``tests/test_closed_loop.py``).
+  for bit, for the same game (``tests/experiments/test_closed_loop.py``).
 
 Both report the continuous capture time (the env integrates the game exactly inside a step).
 """

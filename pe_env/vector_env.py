@@ -12,7 +12,7 @@ spaces, rewards, options, truncation and infos), through the same functions
 capture test, :mod:`pe_env.core` for observations, rewards, shaping and truncation). Env ``i``
 seeded with ``seed + i`` draws its initial states from its own generator, exactly as a role env
 reset with ``seed + i``, so the batch equals ``N`` role envs step for step, bit for bit, across
-automatic resets (``tests/test_vector_env.py``), for any deterministic opponent.
+automatic resets (``tests/pe_env/test_vector_env.py``), for any deterministic opponent.
 """
 
 from __future__ import annotations

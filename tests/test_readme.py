@@ -1,5 +1,5 @@
-"""The README: its Python snippets run as written and print the numbers their comments give, the
-quickstart runs, and the opponents table lists every registered name (as pe_env.policy's does)."""
+"""The README and docs/usage.md: their Python snippets run as written and print the numbers their
+comments give, the quickstart runs, and the opponents table is the registry's."""
 
 from __future__ import annotations
 
@@ -9,9 +9,14 @@ import re
 
 import pytest
 
-from tests._common import README
+from tests._common import README, ROOT
 
-BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+USAGE = ROOT / "docs" / "usage.md"
+BLOCKS = [
+    (path, code)
+    for path in (README, USAGE)
+    for code in re.findall(r"```python\n(.*?)```", path.read_text(), flags=re.S)
+]
 NUMBER = re.compile(r"-?\d+\.\d+")
 
 
@@ -26,16 +31,19 @@ def _claims(code: str) -> list[str]:
 
 
 def test_the_readme_has_snippets():
-    assert len(BLOCKS) >= 4
+    assert sum(path == README for path, _ in BLOCKS) >= 4
+    assert sum(path == USAGE for path, _ in BLOCKS) >= 2
 
 
-@pytest.mark.parametrize("code", BLOCKS, ids=[f"block{i}" for i in range(len(BLOCKS))])
-def test_readme_snippet_runs_and_prints_what_it_says(code, tmp_path, monkeypatch):
+@pytest.mark.parametrize(
+    ("path", "code"), BLOCKS, ids=[f"{p.stem}{i}" for i, (p, _) in enumerate(BLOCKS)]
+)
+def test_readme_snippet_runs_and_prints_what_it_says(path, code, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # videos and files land here
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        exec(compile(code, str(README), "exec"), {"__name__": "__readme__"})
+        exec(compile(code, str(path), "exec"), {"__name__": "__readme__"})
     printed = out.getvalue().splitlines()
     claims = _claims(code)
     assert len(printed) == len(claims)

@@ -389,7 +389,7 @@ def play_batch(
     A thin layer over :func:`pe_env.rollout.batch_rollout` (the one batched game engine: the
     env's physics and capture test, one policy call per step for the whole batch) that also
     accepts PPO checkpoints as players (:func:`make_opponent`). ``record`` keeps the states of the
-    first ``record`` games. ``tests/test_training.py`` checks the capture times against
+    first ``record`` games. ``tests/training/test_common.py`` checks the capture times against
     :func:`pe_env.rollout.rollout`.
     """
     states = np.asarray(initial_states, dtype=np.float64).reshape(-1, 6)
