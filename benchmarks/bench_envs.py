@@ -371,14 +371,14 @@ CASES = (
         "straight opponent, list of info dicts",
     ),
     Case(
-        "pe_env VectorEnv paper_replanned",
+        "pe_env VectorEnv P/paper",
         (1024, 65536),
         "env-steps/s",
         vector_env_case("paper_replanned"),
         "Nash evader re-planned every step",
     ),
     Case(
-        "pe_env VectorEnv E/paper_replanned",
+        "pe_env VectorEnv E/paper",
         (1024, 65536),
         "env-steps/s",
         vector_env_case("paper_replanned", "evader"),

@@ -121,12 +121,14 @@ natural lengths counts as point capture.
 Implementation
 --------------
 The maths runs in compiled per-state kernels (``numba``, cached to disk on first use):
-:mod:`baselines.nash._curve` (the closed forms, the 1-D functions of the curve and the exact
-first contacts), :mod:`baselines.nash._tiers` (the three tiers) and :mod:`baselines.nash._radius`
-(the capture radius); a batch is shared by a few threads (the kernels release the GIL;
-:func:`baselines.numerics.set_threads`). The first call in a fresh installation
-compiles them (about two minutes; ``python -m baselines.nash --compile`` does it ahead), later
-processes load them from the cache.
+``_constants`` (the grids, the parameter layout), ``_closed_form`` (the closed forms of the
+contact curve), ``_searches`` (its 1-D functions and the root finders over them), ``_tangency``
+(the exact first contact of a line at point capture), ``_dilated`` (the same with a capture
+radius), ``_tiers`` (the solver's three tiers) and ``_radius`` (the capture radius' value).
+A batch is shared by a few threads (the kernels release the GIL;
+:func:`baselines.numerics.set_threads`). The first call in a fresh installation compiles them
+(about two minutes; ``python -m baselines.nash --compile`` does it ahead), later processes load
+them from the cache.
 """
 
 from __future__ import annotations
@@ -199,9 +201,9 @@ def _kernels():
     """The compiled modules, imported on first use (importing numba costs ~0.4 s)."""
     global _KERNELS
     if _KERNELS is None:
-        from baselines.nash import _curve, _radius, _tiers
+        from baselines.nash import _closed_form, _radius, _tiers
 
-        _KERNELS = (_curve, _tiers, _radius)
+        _KERNELS = (_closed_form, _tiers, _radius)
     return _KERNELS
 
 

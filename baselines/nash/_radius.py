@@ -13,29 +13,35 @@ import numpy as np
 from numba import njit
 
 from baselines.nash import _tiers as tiers
-from baselines.nash._curve import (
-    _EVADER_GRID,
-    _ZOOM_OFFS,
-    BISECT_POINTS,
-    BISECT_STEPS,
+from baselines.nash._closed_form import (
+    wrap,
+)
+from baselines.nash._constants import (
     CERT_TOL,
     INF,
     N_COARSE,
-    N_EVADER_GRID,
-    N_GRID,
-    N_ZOOM_SEEDS,
     P_E,
     P_LEN,
     P_R,
     P_UEX,
     P_UEY,
-    SEED_FLOOR,
     TWO_PI,
+)
+from baselines.nash._dilated import (
+    _EVADER_GRID,
+    _ZOOM_OFFS,
+    BISECT_POINTS,
+    BISECT_STEPS,
+    N_EVADER_GRID,
+    N_GRID,
+    N_ZOOM_SEEDS,
+    SEED_FLOOR,
     ZOOM_LEVELS,
     line_contact,
-    set_state,
     thrust_grid,
-    wrap,
+)
+from baselines.nash._searches import (
+    set_state,
 )
 
 
@@ -234,7 +240,7 @@ def solve_radius_one(dx, dy, vx, vy, e, r, ws, rws):
     """``(V, θE, θP, case, tier)`` of one state with capture radius r > 0 (scaled).
 
     Tiers 1 and 2 as for point capture, on the contact curve against E's circle shrunk by r
-    (:func:`baselines.nash._curve.sat_quadratic`), each with :func:`_radius_certificate`; the
+    (:func:`baselines.nash._closed_form.sat_quadratic`), each with :func:`_radius_certificate`; the
     states neither settles (folds, ends of validity, a pursuer near its cap, capture before
     ``r / e``) are searched (:func:`search_one`, tier 3) from the point-capture heading. A state
     where the search finds no line that meets the region (a numerical miss; none is known) keeps

@@ -1,7 +1,8 @@
 """The three tiers of the solver over one state: the top of the contact curve Z, its
 certificate, component-adaptive sampling and the full search (compiled, scaled units).
 
-See :mod:`baselines.nash` for the algorithm and :mod:`baselines.nash._curve` for the pieces.
+See :mod:`baselines.nash` for the algorithm, and its modules ``_closed_form``, ``_searches``,
+``_tangency`` and ``_dilated`` for the pieces.
 """
 
 from __future__ import annotations
@@ -11,7 +12,17 @@ import math
 import numpy as np
 from numba import njit
 
-from baselines.nash._curve import (
+from baselines.nash._closed_form import (
+    cap_spare,
+    circle_points,
+    sat_floor,
+    sat_quadratic,
+    sat_roots,
+    sat_terms,
+    support,
+    wrap,
+)
+from baselines.nash._constants import (
     _ARC_PHI,
     _ARC_U,
     _KINK_OFFS,
@@ -55,26 +66,22 @@ from baselines.nash._curve import (
     UNI_PHI,
     UNI_SIN,
     UNI_TH,
-    best_tangency,
+)
+from baselines.nash._searches import (
     boundary,
-    cap_spare,
-    circle_points,
-    first_contact,
     fn,
     illinois,
     local_max,
     refine_extremum,
-    sat_floor,
-    sat_quadratic,
-    sat_roots,
-    sat_terms,
     seq_eval,
     seq_param,
     set_state,
     stationary,
-    support,
+)
+from baselines.nash._tangency import (
+    best_tangency,
+    first_contact,
     tangency,
-    wrap,
 )
 
 # --------------------------------------------------------------------------------------------
