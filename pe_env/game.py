@@ -53,6 +53,7 @@ __all__ = [
     "EpisodeSpec",
     "GameState",
     "PursuitEvasionFunctional",
+    "SpecFields",
     "advance",
     "batch_info",
     "info",
@@ -195,6 +196,29 @@ class EpisodeSpec:
         """``Box(-1, 1, (2,), float32)``: either agent's action (longer vectors are projected
         onto the unit disk, then scaled by ``āP`` or ``v̄E``)."""
         return spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+
+
+def _spec_field(name: str) -> property:
+    return property(lambda self: getattr(self.spec, name), doc=f"``spec.{name}`` (read-only).")
+
+
+class SpecFields:
+    """The fields of an environment's :class:`EpisodeSpec` (``self.spec``) as read-only
+    attributes: ``scenario``, ``dt``, ``max_time``, ``max_steps``, ``horizon``,
+    ``initial_distance``, ``max_distance``, ``capture_bonus``, ``reward_shaping`` and
+    ``shaping_gamma``."""
+
+    spec: EpisodeSpec
+    scenario = _spec_field("scenario")
+    dt = _spec_field("dt")
+    max_time = _spec_field("max_time")
+    max_steps = _spec_field("max_steps")
+    horizon = _spec_field("horizon")
+    initial_distance = _spec_field("initial_distance")
+    max_distance = _spec_field("max_distance")
+    capture_bonus = _spec_field("capture_bonus")
+    reward_shaping = _spec_field("reward_shaping")
+    shaping_gamma = _spec_field("shaping_gamma")
 
 
 class GameState(NamedTuple):

@@ -23,7 +23,7 @@ RESET_OPTIONS = ("state", "scenario")
 FloatArray = npt.NDArray[np.float64]
 
 
-class PursuitEvasionParallelEnv(ParallelEnv):
+class PursuitEvasionParallelEnv(game.SpecFields, ParallelEnv):
     """Pursuit-evasion between a velocity-capped double-integrator pursuer and a single-integrator
     evader in the plane, both acting at once.
 
@@ -184,18 +184,8 @@ class PursuitEvasionParallelEnv(ParallelEnv):
             shaping_gamma=shaping_gamma,
         )
         self.spec = spec
-        self.scenario = spec.scenario
         self._base_params = spec.params
-        self.params = spec.params
-        self.dt = spec.dt
-        self.max_time = spec.max_time
-        self.max_steps = spec.max_steps
-        self.horizon = spec.horizon
-        self.initial_distance = spec.initial_distance
-        self.max_distance = spec.max_distance
-        self.capture_bonus = spec.capture_bonus
-        self.reward_shaping = spec.reward_shaping
-        self.shaping_gamma = spec.shaping_gamma
+        self.params = spec.params  # the episode's bounds (a scenario option may change them)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.dt))}
 

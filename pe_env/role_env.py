@@ -19,11 +19,20 @@ from pe_env.parallel_env import PursuitEvasionParallelEnv
 from pe_env.params import GameParams, env_default_params
 from pe_env.policy import Policy, make_policy
 
-__all__ = ["EvaderEnv", "EvaderEnvV0", "PursuerEnv", "PursuerEnvV0", "RoleEnv"]
+__all__ = [
+    "OTHER_ROLE",
+    "EvaderEnv",
+    "EvaderEnvV0",
+    "PursuerEnv",
+    "PursuerEnvV0",
+    "Role",
+    "RoleEnv",
+]
 
 FloatArray = npt.NDArray[np.float64]
 Role = Literal["pursuer", "evader"]
-_OTHER: dict[str, Role] = {"pursuer": "evader", "evader": "pursuer"}
+OTHER_ROLE: dict[str, Role] = {"pursuer": "evader", "evader": "pursuer"}
+"""The other role of each role."""
 
 
 class RoleEnv(gym.Env):
@@ -106,10 +115,10 @@ class RoleEnv(gym.Env):
         render_mode: str | None = None,
         **env_kwargs: Any,
     ) -> None:
-        if role not in _OTHER:
+        if role not in OTHER_ROLE:
             raise ValueError(f"role must be 'pursuer' or 'evader', got {role!r}")
         self.role: Role = role
-        self.opponent_role: Role = _OTHER[role]
+        self.opponent_role: Role = OTHER_ROLE[role]
         self.parallel_env = PursuitEvasionParallelEnv(render_mode=render_mode, **env_kwargs)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": self.parallel_env.metadata["render_fps"]}

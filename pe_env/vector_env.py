@@ -30,7 +30,7 @@ from gymnasium.vector.utils import batch_space
 from pe_env import core, game
 from pe_env.params import GameParams, env_default_params
 from pe_env.policy import Policy, make_policy
-from pe_env.role_env import _OTHER, Role
+from pe_env.role_env import OTHER_ROLE, Role
 
 # PursuitEvasionVecEnv (stable-baselines3) is made on first access (SB3 is an optional dependency).
 __all__ = [
@@ -45,7 +45,7 @@ FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 
-class GameBatch:
+class GameBatch(game.SpecFields):
     """``num_envs`` independent games of one role against one batched opponent, in arrays.
 
     The engine of both vector envs; it knows nothing of their auto-reset conventions. Arguments
@@ -90,27 +90,17 @@ class GameBatch:
                 "the vector envs do not render: build a pe_env.RoleEnv with render_mode to "
                 "watch a game"
             )
-        if role not in _OTHER:
+        if role not in OTHER_ROLE:
             raise ValueError(f"role must be 'pursuer' or 'evader', got {role!r}")
         spec = game.EpisodeSpec.make(**env_kwargs)
         self.spec = spec
         self.num_envs = int(num_envs)
         self.role: Role = role
-        self.opponent_role: Role = _OTHER[role]
+        self.opponent_role: Role = OTHER_ROLE[role]
         self.opponent: Policy = make_policy(
             opponent, self.opponent_role, spec.params, dt=spec.dt, **dict(opponent_kwargs or {})
         )
         self.params = spec.params
-        self.scenario = spec.scenario
-        self.dt = spec.dt
-        self.max_time = spec.max_time
-        self.max_steps = spec.max_steps
-        self.horizon = spec.horizon
-        self.initial_distance = spec.initial_distance
-        self.max_distance = spec.max_distance
-        self.capture_bonus = spec.capture_bonus
-        self.reward_shaping = spec.reward_shaping
-        self.shaping_gamma = spec.shaping_gamma
         if self.reward_shaping is not None:
             self._probe_potential()
         self.render_mode = None

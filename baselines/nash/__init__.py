@@ -124,7 +124,8 @@ The maths runs in compiled per-state kernels (``numba``, cached to disk on first
 ``_constants`` (the grids, the parameter layout), ``_closed_form`` (the closed forms of the
 contact curve), ``_searches`` (its 1-D functions and the root finders over them), ``_tangency``
 (the exact first contact of a line at point capture), ``_dilated`` (the same with a capture
-radius), ``_tiers`` (the solver's three tiers) and ``_radius`` (the capture radius' value).
+radius), ``_sequences`` (the sampled branches of the curve, the top and its certificate),
+``_tiers`` (the solver's three tiers) and ``_radius`` (the capture radius' value).
 A batch is shared by a few threads (the kernels release the GIL;
 :func:`baselines.numerics.set_threads`). The first call in a fresh installation compiles them
 (about two minutes; ``python -m baselines.nash --compile`` does it ahead), later processes load

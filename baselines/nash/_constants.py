@@ -33,17 +33,17 @@ FOLD_EPS = 1e-9
 # Relative slack of the "first contact is the top point itself" certificate.
 CERT_TOL = 1e-10
 
-_UNI_STEP = TWO_PI / N_UNIFORM
-UNI_TH = -PI + _UNI_STEP * (np.arange(N_UNIFORM) + 0.5)
+UNI_STEP = TWO_PI / N_UNIFORM
+UNI_TH = -PI + UNI_STEP * (np.arange(N_UNIFORM) + 0.5)
 UNI_COS = np.cos(UNI_TH)
 UNI_SIN = np.sin(UNI_TH)
 UNI_PHI = UNI_TH - UNI_TH[0]
-_KINK_OFFS = np.array([0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0])
-_U_OPEN = 0.5 * (1.0 - np.cos(np.pi * np.arange(N_SAT) / (N_SAT - 1)))
-_U_PER = np.arange(N_SAT) / N_SAT
-_ARC_PHI = np.linspace(0.0, np.pi, N_ARC)
-_ARC_PHI[0], _ARC_PHI[-1] = 2e-6, np.pi - 2e-6
-_ARC_U = 0.5 * (1.0 - np.cos(_ARC_PHI))
+KINK_OFFS = np.array([0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0])
+U_OPEN = 0.5 * (1.0 - np.cos(np.pi * np.arange(N_SAT) / (N_SAT - 1)))
+U_PER = np.arange(N_SAT) / N_SAT
+ARC_PHI = np.linspace(0.0, np.pi, N_ARC)
+ARC_PHI[0], ARC_PHI[-1] = 2e-6, np.pi - 2e-6
+ARC_U = 0.5 * (1.0 - np.cos(ARC_PHI))
 # The refinements' "no precomputed samples" argument.
 NO_SAMPLES = np.zeros(0)
 

@@ -16,12 +16,12 @@ from baselines.nash._closed_form import (
     wrap,
 )
 from baselines.nash._constants import (
-    _KINK_OFFS,
     F_ABS_CHI,
     F_CHI,
     F_OBJECTIVE,
     F_R_MARGIN,
     INF,
+    KINK_OFFS,
     NO_SAMPLES,
     P_E,
     P_R,
@@ -55,8 +55,8 @@ GOLDEN_ITER = 26
 LATE = 1.25
 N_GRID = N_DILATED + 14
 _BASE = -PI + (TWO_PI / N_DILATED) * (np.arange(N_DILATED) + 0.5)
-_EVADER_GRID = -PI + (TWO_PI / N_EVADER_GRID) * (np.arange(N_EVADER_GRID) + 0.5)
-_ZOOM_OFFS = np.linspace(-1.0, 1.0, 9)
+EVADER_GRID = -PI + (TWO_PI / N_EVADER_GRID) * (np.arange(N_EVADER_GRID) + 0.5)
+ZOOM_OFFS = np.linspace(-1.0, 1.0, 9)
 _GOLD = 0.5 * (math.sqrt(5.0) - 1.0)
 
 
@@ -79,7 +79,7 @@ def thrust_grid(p, grid):
     for side in range(2):
         perp = psi + (0.5 * PI if side == 0 else -0.5 * PI)
         for o in range(7):
-            th[q] = wrap(perp + w * _KINK_OFFS[o])
+            th[q] = wrap(perp + w * KINK_OFFS[o])
             q += 1
     th[:] = np.sort(th)
     n = N_GRID

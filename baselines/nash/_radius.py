@@ -12,6 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
+from baselines.nash import _sequences as sequences
 from baselines.nash import _tiers as tiers
 from baselines.nash._closed_form import (
     wrap,
@@ -28,15 +29,15 @@ from baselines.nash._constants import (
     TWO_PI,
 )
 from baselines.nash._dilated import (
-    _EVADER_GRID,
-    _ZOOM_OFFS,
     BISECT_POINTS,
     BISECT_STEPS,
+    EVADER_GRID,
     N_EVADER_GRID,
     N_GRID,
     N_ZOOM_SEEDS,
     SEED_FLOOR,
     ZOOM_LEVELS,
+    ZOOM_OFFS,
     line_contact,
     thrust_grid,
 )
@@ -75,11 +76,11 @@ def search_one(p, seed_the, grid, work, roots):
     tp = np.empty(m)
     jbest = 0
     for k in range(m):
-        t[k], tc[k], tp[k] = _line(p, _EVADER_GRID[k], tmax, grid, work, roots)
+        t[k], tc[k], tp[k] = _line(p, EVADER_GRID[k], tmax, grid, work, roots)
         if t[k] > t[jbest]:
             jbest = k
     best = t[jbest]
-    best_the = _EVADER_GRID[jbest]
+    best_the = EVADER_GRID[jbest]
     best_thp = tp[jbest]
     best_case = tc[jbest]
     # Seeds: the largest local maxima of the grid, and the point-capture heading.
@@ -99,7 +100,7 @@ def search_one(p, seed_the, grid, work, roots):
     for q in range(N_ZOOM_SEEDS):
         k = order[q]
         if cand[k] > -INF:
-            s_the[n_seed] = _EVADER_GRID[k]
+            s_the[n_seed] = EVADER_GRID[k]
             s_val[n_seed] = t[k]
             n_seed += 1
     s_the[n_seed] = seed_the
@@ -118,15 +119,15 @@ def search_one(p, seed_the, grid, work, roots):
             c0 = s_the[s]
             jb = 0
             for q in range(9):
-                tz[q], cz[q], pz[q] = _line(p, c0 + h * _ZOOM_OFFS[q], tmax, grid, work, roots)
+                tz[q], cz[q], pz[q] = _line(p, c0 + h * ZOOM_OFFS[q], tmax, grid, work, roots)
                 if tz[q] > tz[jb]:
                     jb = q
-            xj = c0 + h * _ZOOM_OFFS[jb]
+            xj = c0 + h * ZOOM_OFFS[jb]
             # A parabola through the best point and its neighbours, where they are concave.
             jc = min(max(jb, 1), 7)
             f0, f1, f2 = tz[jc - 1], tz[jc], tz[jc + 1]
             den = f0 - 2.0 * f1 + f2
-            xc = c0 + h * _ZOOM_OFFS[jc]
+            xc = c0 + h * ZOOM_OFFS[jc]
             vert = xc + 0.5 * (h / 4.0) * (f0 - f2) / den if den != 0.0 else math.nan
             cand_t, cand_the, cand_c, cand_p = tz[jb], xj, cz[jb], pz[jb]
             if math.isfinite(vert) and den < 0.0 and abs(vert - xc) < h / 4.0:
@@ -151,7 +152,7 @@ def search_one(p, seed_the, grid, work, roots):
                 low_p = jb < 8 and tz[jb] - tz[min(jb + 1, 8)] > big
                 if low_m != low_p and s_the[s] == xj:
                     jump = True
-                    far = c0 + h * 4.0 * _ZOOM_OFFS[jb - 1 if low_m else jb + 1]
+                    far = c0 + h * 4.0 * ZOOM_OFFS[jb - 1 if low_m else jb + 1]
                     break
         if jump:
             near = s_the[s]
@@ -250,7 +251,7 @@ def solve_radius_one(dx, dy, vx, vy, e, r, ws, rws):
     _, sq, tan, roots_w, p_w, _ = ws
     tmax = 1.0 + min(math.hypot(vx, vy), 1.0)
     if tiers.uniform_grid(dx, dy, vx, vy, e, r, ws):
-        top = tiers.top_fast(p_w, sq, 2, False, tmax, tan, roots_w)
+        top = sequences.top_fast(p_w, sq, 2, False, tmax, tan, roots_w)
         set_state(p, dx, dy, vx, vy, e, r)
         v_, the, thp, case, cert = _radius_certificate(p, top, grid, work, roots)
         if cert:
@@ -258,7 +259,7 @@ def solve_radius_one(dx, dy, vx, vy, e, r, ws, rws):
     set_state(p_w, dx, dy, vx, vy, e, r)
     m, lo, hi, per, samples = tiers.sat_components(p_w, N_COARSE)
     n_seq, sqb = tiers.sat_sequences(m, lo, hi, per, samples, 0)
-    top = tiers.top_fast(p_w, sqb, n_seq, True, tmax, tan, roots_w)
+    top = sequences.top_fast(p_w, sqb, n_seq, True, tmax, tan, roots_w)
     set_state(p, dx, dy, vx, vy, e, r)
     v_, the, thp, case, cert = _radius_certificate(p, top, grid, work, roots)
     if cert:

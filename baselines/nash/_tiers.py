@@ -23,19 +23,15 @@ from baselines.nash._closed_form import (
     wrap,
 )
 from baselines.nash._constants import (
-    _ARC_PHI,
-    _ARC_U,
-    _KINK_OFFS,
-    _U_OPEN,
-    _U_PER,
-    _UNI_STEP,
-    CERT_TOL,
+    ARC_PHI,
+    ARC_U,
     F_SEQ_TAU,
     F_SEQ_THE,
     F_SUPPORT,
     FOLD_EPS,
     INF,
     KIND_ARC,
+    KINK_OFFS,
     N_ARC,
     N_COARSE,
     N_COARSE_RETRY,
@@ -49,11 +45,7 @@ from baselines.nash._constants import (
     P_DX,
     P_DY,
     P_E,
-    P_HI,
-    P_KIND,
     P_LEN,
-    P_LO,
-    P_PER,
     P_R,
     P_REF,
     P_UEX,
@@ -62,233 +54,31 @@ from baselines.nash._constants import (
     P_VY,
     PI,
     TWO_PI,
+    U_OPEN,
+    U_PER,
     UNI_COS,
     UNI_PHI,
     UNI_SIN,
+    UNI_STEP,
     UNI_TH,
 )
 from baselines.nash._searches import (
     boundary,
     fn,
     illinois,
-    local_max,
     refine_extremum,
     seq_eval,
-    seq_param,
     set_state,
-    stationary,
+)
+from baselines.nash._sequences import (
+    certify,
+    nb_phi,
+    set_sequence,
 )
 from baselines.nash._tangency import (
-    best_tangency,
     first_contact,
     tangency,
 )
-
-# --------------------------------------------------------------------------------------------
-# Sampled branches of Z as circular sequences
-# --------------------------------------------------------------------------------------------
-#
-# A block of sequences is a tuple of arrays (rows: sequences, columns: samples):
-#   phi (M, L) cosine parameter, br (M, L) branch (0/1 saturated root, ±1 circle intersection),
-#   tau, the (M, L), ok (M, L) bool, and per sequence lo, hi (M,), per (M,) bool, kind (M,)
-#   (KIND_SAT or KIND_ARC) and length (M,) int.  The branch parameter x of sample φ is
-#   ``lo + φ`` on a periodic sequence, else ``lo + (hi - lo)(1 - cos φ)/2``: the square-root
-#   behaviour of Z at the ends of a component is smooth in φ.
-
-
-@njit(cache=True, error_model="numpy")
-def _set_seq(p, lo, hi, per, kind):
-    p[P_LO] = lo
-    p[P_HI] = hi
-    p[P_PER] = 1.0 if per else 0.0
-    p[P_KIND] = kind
-
-
-@njit(cache=True, error_model="numpy")
-def _nb_phi(phi, j, jn, step, per):
-    """φ of the neighbour ``jn = j + step`` of sample ``j``, unwrapped across the seam of a
-    periodic sequence (``± 2π``), so that the bracket between them is one sampling step."""
-    seam = jn < j if step > 0 else jn > j
-    if per and seam:
-        return phi[jn] + step * TWO_PI
-    return phi[jn]
-
-
-@njit(cache=True, error_model="numpy")
-def _refine_top(p, phi, br, tau, ok, n, per, j):
-    """Refine the best sample ``j`` of a saturated sequence to the maximum of τ.
-
-    Parabola through it and its neighbours, two polishing steps, a stationarity check; a best
-    sample that ends its run is settled by a local parabolic ascent or searched between the
-    ends of validity. Returns ``(good, τ, θE, x)``: ``good`` False where the refined point
-    cannot be trusted (a run end, a plateau, a failed check)."""
-    jm = (j - 1) % n
-    jp = (j + 1) % n
-    same_m = br[jm] == br[j]
-    same_p = br[jp] == br[j]
-    x0 = _nb_phi(phi, j, jm, -1, per)
-    x1 = phi[j]
-    x2 = _nb_phi(phi, j, jp, 1, per)
-    f0, f1, f2 = tau[jm], tau[j], tau[jp]
-    interior = same_m and same_p and ok[jm] and ok[jp] and x0 != x1 and x2 != x1
-    tol = 1e-12 * (1.0 + abs(f1))
-    # Two equal neighbours: a flat stretch (a pursuer on its cap coasting for a range of
-    # headings). One tie (a symmetric pair around the maximum) is fine for the parabola.
-    plateau = abs(f0 - f1) <= tol and abs(f2 - f1) <= tol
-    ok_here = interior and not plateau
-    p[P_BR] = br[j]
-    num = (x1 - x0) ** 2 * (f1 - f2) - (x1 - x2) ** 2 * (f1 - f0)
-    den = (x1 - x0) * (f1 - f2) - (x1 - x2) * (f1 - f0)
-    xv = x1 - 0.5 * num / den if den != 0.0 else NAN
-    lo, hi = min(x0, x2), max(x0, x2)
-    xv = min(max(xv, lo), hi) if math.isfinite(xv) else x1
-    h = 0.05 * (hi - lo)
-    for _ in range(2):
-        c = min(max(xv, lo + h), hi - h)
-        g0 = fn(F_SEQ_TAU, c - h, p)
-        g1 = fn(F_SEQ_TAU, c, p)
-        g2 = fn(F_SEQ_TAU, c + h, p)
-        d2 = g0 - 2.0 * g1 + g2
-        st = 0.5 * h * (g0 - g2) / d2 if d2 < 0.0 else 0.0
-        if not math.isfinite(st):
-            st = 0.0
-        st = min(max(st, -h), h)
-        xv = min(max(c + st, lo), hi)
-        h = h * 0.02
-    is_stat, _ = stationary(F_SEQ_TAU, p, xv, 1e-6 * (hi - lo))
-    # A best sample that ends its run (the next sample is invalid): the maximum can lie between
-    # it and the end of validity; a lone valid sample (a component narrower than two grid
-    # steps) is searched between both ends of validity.
-    valid_m = same_m and ok[jm]
-    valid_p = same_p and ok[jp]
-    run_end = (valid_m != valid_p) or (not valid_m and not valid_p and same_m and same_p)
-    if run_end:
-        # Most such maxima are smooth and within a grid step of the sample (a narrow component,
-        # typical of a slow evader): a local parabolic ascent settles them.
-        gap = min(abs(x1 - x0), abs(x2 - x1))
-        xa, ok_a = local_max(F_SEQ_TAU, p, x1, 0.25 * gap, 8, 1e-7)
-        stat_a, fa1 = stationary(F_SEQ_TAU, p, xa, 1e-6 * gap)
-        if ok_a and stat_a and fa1 >= f1:
-            xv = xa
-            is_stat = True
-            ok_here = True
-        else:
-            end_m = x0 if valid_m else boundary(p, x1, x0 if same_m else x1)
-            end_p = x2 if valid_p else boundary(p, x1, x2 if same_p else x1)
-            end = end_p if valid_m else end_m
-            lo_k, hi_k = min(end_m, end_p), max(end_m, end_p)
-            span = hi_k - lo_k
-            xk, _ = refine_extremum(F_SEQ_TAU, p, lo_k, hi_k, True, 9, 4, NO_SAMPLES)
-            stat_k, _ = stationary(F_SEQ_TAU, p, xk, 1e-6 * span)
-            if not valid_m and not valid_p:
-                interior_k = xk - lo_k > 1e-6 * span and hi_k - xk > 1e-6 * span
-            else:
-                interior_k = abs(xk - end) > 1e-6 * span
-            xv = xk
-            is_stat = stat_k and interior_k
-            ok_here = True
-    tau_r, the_r, ok_r, x_r = seq_eval(p, xv, br[j])
-    good = ok_here and ok_r and is_stat and tau_r >= f1
-    return good, tau_r, the_r, x_r
-
-
-@njit(cache=True, error_model="numpy")
-def top_fast(p, sq, n_seq, have_the, tmax, tan, roots):
-    """Highest point of Z: ``(τ, θE, θP, case, exact)`` (``τ = -inf`` where Z is empty).
-
-    The best saturated sample is refined (:func:`_refine_top`); ``exact`` is False where that
-    cannot be trusted, and the caller then falls back on the full search. Valid tangency roots
-    (needed only where the saturated maximum is below t_max) compete exactly.
-    """
-    phi, br, tau, the, ok, lo, hi, per, kind, length = sq
-    top_val = -INF
-    top_the = 0.0
-    top_thp = 0.0
-    top_case = 2
-    exact = True
-    # Best sample of each sequence, then of the state.
-    best = -INF
-    for s in range(n_seq):
-        jb = 0
-        vb = -INF
-        for j in range(length[s]):
-            v = tau[s, j] if ok[s, j] else -INF
-            if v > vb:
-                vb, jb = v, j
-        if vb > best:
-            best = vb
-    for s in range(n_seq):
-        n = length[s]
-        jb = 0
-        vb = -INF
-        for j in range(n):
-            v = tau[s, j] if ok[s, j] else -INF
-            if v > vb:
-                vb, jb = v, j
-        if not (math.isfinite(vb) and vb == best and vb > top_val):
-            continue
-        _set_seq(p, lo[s], hi[s], per[s], kind[s])
-        good, tau_r, the_r, x_r = _refine_top(p, phi[s], br[s], tau[s], ok[s], n, per[s], jb)
-        val = tau_r if good else tau[s, jb]
-        if val > top_val:
-            top_val = val
-            if good:
-                top_the = the_r
-                top_thp = x_r
-            else:
-                top_the = the[s, jb] if have_the else seq_eval(p, phi[s, jb], br[s, jb])[1]
-                top_thp = seq_param(p, phi[s, jb])
-            exact = good
-    if not (top_val > tmax * (1.0 + 1e-9)):
-        tv, t_the, t_thp = best_tangency(
-            p[P_DX], p[P_DY], p[P_VX], p[P_VY], p[P_E], p[P_R], tmax, roots
-        )
-        if tv >= top_val:
-            top_val = tv
-            top_the = t_the
-            top_thp = t_thp
-            top_case = 1
-            exact = True
-    return top_val, top_the, wrap(top_thp), top_case, exact
-
-
-@njit(cache=True, error_model="numpy")
-def certify(p, tmax, sq, n_seq, have_the, comps, n_comp, n_samp, tan, roots):
-    """Top of Z and its certificate: V <= max τ over Z, so if the top point's evader line meets
-    nothing earlier, V is that maximum. Its own contact is skipped (saturated tops) or found
-    exactly (tangencies). Returns ``(V, θE, θP, case, certified)``."""
-    top_val, top_the, top_thp, top_case, exact = top_fast(p, sq, n_seq, have_the, tmax, tan, roots)
-    c_th, c_o, c_p, c_tcap, c_per = comps
-    p[P_UEX] = math.cos(top_the)
-    p[P_UEY] = math.sin(top_the)
-    skip_tau = top_val if top_case == 2 else -1.0
-    t_c, case_c, thp_c = first_contact(
-        p,
-        tmax,
-        c_th,
-        c_o,
-        c_p,
-        c_tcap,
-        c_per,
-        n_comp,
-        n_samp,
-        top_thp,
-        skip_tau,
-        top_val,
-        roots,
-    )
-    if top_case == 2:
-        t_c = min(t_c, top_val)
-    cert = exact and math.isfinite(top_val) and abs(t_c - top_val) <= CERT_TOL * top_val + 1e-14
-    value = top_val if cert else -INF
-    if top_case == 2:
-        return value, top_the, top_thp, 2, cert
-    return value, top_the, thp_c, case_c, cert
-
-
-# --------------------------------------------------------------------------------------------
-# The three tiers
-# --------------------------------------------------------------------------------------------
 
 
 @njit(cache=True, error_model="numpy")
@@ -369,7 +159,7 @@ def uniform_grid(dx, dy, vx, vy, e, r, ws):
             # The first three samples of the search are the dip and its grid neighbours.
             f3 = np.array([sup[jm], sup[j], sup[jp]])
             _, low = refine_extremum(
-                F_SUPPORT, p, UNI_TH[j] - _UNI_STEP, UNI_TH[j] + _UNI_STEP, False, 3, 2, f3
+                F_SUPPORT, p, UNI_TH[j] - UNI_STEP, UNI_TH[j] + UNI_STEP, False, 3, 2, f3
             )
             if low <= 0.0:
                 return False
@@ -485,7 +275,7 @@ def sat_components(p, n_coarse):
     base = np.empty(N_SAT)
     for c in range(m):
         for q in range(N_SAT):
-            u = _U_PER[q] if per[c] else _U_OPEN[q]
+            u = U_PER[q] if per[c] else U_OPEN[q]
             base[q] = lo[c] + (hi[c] - lo[c]) * u
         for q in range(N_SAT):
             th[c, q] = base[q]
@@ -499,7 +289,7 @@ def sat_components(p, n_coarse):
             for side in range(2):
                 kink = heading + (0.5 * PI if side == 0 else -0.5 * PI)
                 for o in range(7):
-                    pos = kink + _KINK_OFFS[o] * w
+                    pos = kink + KINK_OFFS[o] * w
                     pos = lo[c] + (pos - lo[c]) % TWO_PI
                     if pos < hi[c]:
                         th[c, N_SAT + col] = pos
@@ -653,12 +443,12 @@ def arc_sequences(p, tmax, tan_t, sq, s0):
             continue
         n = N_ARC
         for k in range(n):
-            t = a_t + (b_t - a_t) * _ARC_U[k]
+            t = a_t + (b_t - a_t) * ARC_U[k]
             the_p, ok_p, _ = circle_points(dx, dy, vx, vy, e, r, t, 1.0)
             the_m, ok_m, _ = circle_points(dx, dy, vx, vy, e, r, t, -1.0)
             r_ = 2 * n - 1 - k
-            phi[s, k] = _ARC_PHI[k]
-            phi[s, r_] = _ARC_PHI[k]
+            phi[s, k] = ARC_PHI[k]
+            phi[s, r_] = ARC_PHI[k]
             br[s, k] = 1.0
             br[s, r_] = -1.0
             tau[s, k] = t
@@ -714,7 +504,7 @@ def _refine_sides(p, phi, br, ok, the, n, per, j, fid, maximize, cand, nc, fold)
     for step in (-1, 1):
         jn = (j + step) % n
         same = br[jn] == br[j]
-        other = _nb_phi(phi, j, jn, step, per) if (same and ok[jn]) else here
+        other = nb_phi(phi, j, jn, step, per) if (same and ok[jn]) else here
         x, _ = refine_extremum(
             fid, p, min(here, other), max(here, other), maximize, 5, 4, NO_SAMPLES
         )
@@ -778,7 +568,7 @@ def full_search(p, block, tan, roots):
     # Smooth maxima of τ along the saturated part.
     for s in range(n_sat):
         n = length[s]
-        _set_seq(p, s_lo[s], s_hi[s], s_per[s], kind[s])
+        set_sequence(p, s_lo[s], s_hi[s], s_per[s], kind[s])
         vals = np.empty(n)
         for j in range(n):
             vals[j] = tau[s, j] if ok[s, j] else -INF
@@ -804,7 +594,7 @@ def full_search(p, block, tan, roots):
     the_u = np.empty(phi.shape[1])
     for s in range(n_seq):
         n = length[s]
-        _set_seq(p, s_lo[s], s_hi[s], s_per[s], kind[s])
+        set_sequence(p, s_lo[s], s_hi[s], s_per[s], kind[s])
         # Folds: local extrema of θE (unwrapped) along valid runs.
         _unwrap_row(the[s], n, the_u)
         for j in range(n):
@@ -838,7 +628,7 @@ def full_search(p, block, tan, roots):
                 here = phi[s, j]
                 jn = (j + step) % n
                 same = br[s, jn] == b
-                towards = _nb_phi(phi[s], j, jn, step, s_per[s]) if same else here
+                towards = nb_phi(phi[s], j, jn, step, s_per[s]) if same else here
                 end = boundary(p, here, towards) if same else here
                 tau_e, the_e, ok_e, _ = seq_eval(p, end, b)
                 if ok_e and math.isfinite(the_e):
@@ -846,7 +636,7 @@ def full_search(p, block, tan, roots):
                     cand, nc = _push(cand, nc, the_e - FOLD_EPS, tau_e)
                 jb = (j - step) % n
                 same_b = br[s, jb] == b
-                back = _nb_phi(phi[s], j, jb, -step, s_per[s]) if (same_b and ok[s, jb]) else here
+                back = nb_phi(phi[s], j, jb, -step, s_per[s]) if (same_b and ok[s, jb]) else here
                 a_, b_ = min(back, end), max(back, end)
                 for mx in (True, False):
                     x, _ = refine_extremum(F_SEQ_THE, p, a_, b_, mx, 9, 4, NO_SAMPLES)
