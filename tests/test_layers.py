@@ -100,3 +100,44 @@ def test_an_alias_only_warns_and_forwards(alias):
     with pytest.warns(DeprecationWarning, match="moved to experiments"):
         forwarded = importlib.reload(importlib.import_module(module))
     assert callable(forwarded.main)
+
+
+def _private_imports_of(source: str, module: str, is_package: bool = False) -> list[str]:
+    """The ``module.name`` of each ``from module import _name`` in ``source`` (the code of
+    ``module``) that takes a private name of another module; a package's own private
+    submodules (``from baselines.nash import _tiers`` inside ``baselines.nash``) are its own."""
+    package = module if is_package else module.rsplit(".", 1)[0]
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if not (isinstance(node, ast.ImportFrom) and node.level == 0 and node.module):
+            continue
+        if node.module.split(".")[0] not in LAYERS:
+            continue
+        for alias in node.names:
+            if not alias.name.startswith("_") or alias.name.startswith("__"):
+                continue
+            submodule = ROOT.joinpath(*node.module.split("."), f"{alias.name}.py").is_file()
+            if not (submodule and node.module == package):
+                found.append(f"{node.module}.{alias.name}")
+    return found
+
+
+def test_no_private_name_is_imported_from_another_module():
+    found = []
+    for layer in LAYERS:
+        for path in _modules(layer):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            is_package = parts[-1] == "__init__"
+            module = ".".join(parts[:-1] if is_package else parts)
+            hits = _private_imports_of(path.read_text(), module, is_package)
+            found += [f"{path.relative_to(ROOT)}: {hit}" for hit in hits]
+    assert not found, "\n".join(found)
+    # the check can fail, and a package's own private submodules pass
+    probe = "from pe_env.dynamics import _step\nfrom baselines.nash import _tiers\n"
+    assert _private_imports_of(probe, "pe_env.core") == [
+        "pe_env.dynamics._step",
+        "baselines.nash._tiers",
+    ]
+    assert _private_imports_of(probe, "baselines.nash", is_package=True) == [
+        "pe_env.dynamics._step"
+    ]
