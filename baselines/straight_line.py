@@ -68,8 +68,14 @@ _N_HEADINGS = 24
 _N_GOLDEN = 44
 # Golden steps of the least gap over directions (to 1e-5 rad: the gap is quadratic there).
 _N_GAP_GOLDEN = 24
-# Rounds of the chain and its check against every direction.
+# Rounds of the chain and its check against every direction; trial steps of one round's creep.
 _N_ROUNDS = 24
+_N_CREEP = 200
+# The stationarity residual (relative to ``1 + T``) at which a chain's end is its local maximum
+# of τ; how much farther than ``r`` (relative to ``1 + T``, scaled units) the plan's point at the
+# chain's end may be from the evader for the end to count as the contact.
+_STATIONARY = 1e-12
+_CONTACT = 1e-10
 # Steps and tolerance of the scalar roots.
 _N_ROOT = 80
 _XTOL = 1e-15
@@ -221,11 +227,21 @@ def _tau(alpha, vx, vy, dx, dy, wx, wy, r, out):
         return t3, sign * y2 - dp - ep * t3
     t_h = max(math.sqrt(max(1.0 - b * b, 0.0)) - a0, 0.0)
     phi_h = a0 * t_h + 0.5 * t_h * t_h + r - dd - e * t_h
-    if phi_h <= 0.0 and t_h < t2:
-        # Branch 2: the slide ends at θT in (0, θh]; φ rises from <= 0 to > 0 along θT -> 0.
-        lo, hi = 0.0, math.asin(min(b, 1.0))  # φ(lo) > 0 >= φ(hi)
+    hi = -1.0
+    if t_h < t2:
+        if phi_h <= 0.0:
+            hi, f_hi = math.asin(min(b, 1.0)), phi_h
+        elif a0 + t_h < e:
+            # φ > 0 at t_h and still falling: it may dip below zero on the slide, least where
+            # the terminal speed along d is e (cos θT = e).
+            th_min = math.acos(e)
+            t_min, x_min = _path(th_min, a0, b, on_cap)[:2]
+            if x_min + r - dd - e * t_min < 0.0:
+                hi, f_hi = th_min, x_min + r - dd - e * t_min
+    if hi >= 0.0:
+        # Branch 2: the slide ends at θT in (0, hi]; φ rises from < 0 to > 0 along θT -> 0.
+        lo = 0.0  # φ(lo) > 0 > φ(hi)
         f_lo = (1.0 - e) * (t2 - t3)
-        f_hi = phi_h
         th = _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, r - dd, e, False)
         tt, _xx, yy, th1, t1, c, cx = _path(th, a0, b, on_cap)
         out[0], out[3], out[4], out[5], out[6], out[7], out[8] = 2.0, th, th1, t1, c, cx, tt
@@ -307,8 +323,19 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
     else:
         lo, hi, f_hi = base + (i_best - 1) * step, base + i_best * step, scan[i_best, 3]
         f_lo = scan[(i_best - 1) % _N_SCAN, 3]
+    return _climb(lo, hi, f_lo, f_hi, best, plan[1], scan[i_best, 3], vx, vy, dx, dy, wx, wy, r,
+                  evader_speed, plan, scratch)[0]  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _climb(lo, hi, f_lo, f_hi, best, al_best, f_best, vx, vy, dx, dy, wx, wy, r, evader_speed,
+           plan, scratch):  # fmt: skip
+    """The local maximum of ``τ`` in ``[lo, hi]`` (stationarity residuals ``f_lo < 0 < f_hi``;
+    ``dτ/dα`` has the sign of ``-F``) by Illinois on ``F``, with ``w = evader_speed · d`` where
+    ``evader_speed > 0``. ``best`` (at ``al_best``, residual ``f_best``, its plan in ``plan``)
+    is kept unless beaten. Returns ``(τ, α, F)`` of the best point."""
     if not (f_lo < 0.0 < f_hi):
-        return best
+        return best, al_best, f_best
     side = 0
     for _ in range(_N_ROOT):
         al = _secant(lo, hi, f_lo, f_hi)
@@ -316,14 +343,14 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
             wx, wy = evader_speed * math.cos(al), evader_speed * math.sin(al)
         t, f = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)
         if t > best:
-            best = t
+            best, al_best, f_best = t, al, f
             plan[:] = scratch
         if f == 0.0:
             break
         lo, hi, f_lo, f_hi, side = _narrow(lo, hi, f_lo, f_hi, side, al, f)
         if hi - lo <= 1e-13:
             break
-    return best
+    return best, al_best, f_best
 
 
 @njit(cache=True, error_model="numpy")
@@ -384,7 +411,7 @@ def _gap_at(alpha, vx, vy, dx, dy, wx, wy, r, T):
 
 
 @njit(cache=True, error_model="numpy")
-def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, scan, starts, ends, plans):
+def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, scan, starts, ends, resid, plans):
     """The earliest capture ``T(w)`` of the line ``w`` and its plan.
 
     ``T(w) = max_d τ(d)`` wherever the maximiser separates the agents at the start
@@ -412,32 +439,42 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, scan, starts, ends,
             if _first_root(a0, b, on_cap, dd, e, r) >= level:
                 continue
             if np.isnan(scan[j, 1]):
-                scan[j, 1] = _tau(scan[j, 0], vx, vy, dx, dy, wx, wy, r, scratch)[0]
+                scan[j, 1], scan[j, 3] = _tau(scan[j, 0], vx, vy, dx, dy, wx, wy, r, scratch)
             if scan[j, 1] > level:
                 level, moved = scan[j, 1], True
     if level >= best:
         return best
-    m = len(starts)
     base = math.atan2(dy, dx)
+    # The scan's chain extended by creeping to the local maximum of τ that ends it: there the
+    # plan's point is within sqrt(r² + F²) of the evader, so the chain's end is the contact.
+    for j in range(_N_SCAN):
+        if np.isnan(scan[j, 1]):
+            scan[j, 1], scan[j, 3] = _tau(scan[j, 0], vx, vy, dx, dy, wx, wy, r, scratch)
+        ends[j], resid[j] = scan[j, 1], scan[j, 3]
+        a0, b, on_cap, dd, e = _frame(scan[j, 0], vx, vy, dx, dy, wx, wy)
+        starts[j] = _first_root(a0, b, on_cap, dd, e, r)
+    level, al_end, f_end = _creep(0.0, base, 0.0, base, 2.0 * math.pi / _N_SCAN, vx, vy, dx, dy,
+                                  wx, wy, r, scratch, starts[:_N_SCAN], ends[:_N_SCAN],
+                                  resid[:_N_SCAN])  # fmt: skip
+    if _contact(f_end, r, level):
+        _tau(al_end, vx, vy, dx, dy, wx, wy, r, plan)
+        return level
+    # Otherwise over :data:`_N_SLOW` directions, each chain's end checked against every
+    # direction.
+    m = len(starts)
     step = 2.0 * math.pi / m
     for j in range(m):
         al = base + j * step
-        ends[j] = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)[0]
-        plans[j, :] = scratch
+        ends[j], resid[j] = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)
         a0, b, on_cap, dd, e = _frame(al, vx, vy, dx, dy, wx, wy)
         starts[j] = _first_root(a0, b, on_cap, dd, e, r)
-    level = 0.0
+    level, al_end, f_end = 0.0, base, 0.0
     for _ in range(_N_ROUNDS):
-        # Extend the chain: every scanned interval that starts before the level and ends after.
-        moved = True
-        j_end = -1
-        while moved:
-            moved = False
-            for j in range(m):
-                if starts[j] < level < ends[j]:
-                    level, j_end, moved = ends[j], j, True
-        if j_end >= 0:  # the chain's end is a scanned interval's: its plan
-            plan[:] = plans[j_end]
+        level, al_end, f_end = _creep(level, al_end, f_end, base, step, vx, vy, dx, dy, wx, wy, r,
+                                      scratch, starts, ends, resid)  # fmt: skip
+        _tau(al_end, vx, vy, dx, dy, wx, wy, r, plan)
+        if _contact(f_end, r, level):
+            break  # the plan's point is within sqrt(r² + F²) of the evader at the level
         # Is the level in some interval between the scanned directions? The least gap over
         # all directions, from the scan refined by golden section next to its best.
         worst, j_worst = math.inf, 0
@@ -465,16 +502,84 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, scan, starts, ends,
                 worst, al_worst = f, al
         if worst >= -1e-12 * (1.0 + level):
             break  # no direction separates the agents at the level: the first contact
-        t = _tau(al_worst, vx, vy, dx, dy, wx, wy, r, scratch)[0]
+        t, f = _tau(al_worst, vx, vy, dx, dy, wx, wy, r, scratch)
         if t <= level:
             break
-        level = t
-        plan[:] = scratch
+        level, al_end, f_end = t, al_worst, f
     return level
 
 
 @njit(cache=True, error_model="numpy")
-def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, plans):
+def _contact(f, r, level):
+    """Whether the end of a chain at ``level`` with stationarity residual ``f`` is the contact:
+    there the plan's point is ``sqrt(r² + f²)`` from the evader, within :data:`_CONTACT` of
+    ``r``."""
+    return f * f <= _CONTACT * (1.0 + level) * (math.sqrt(r * r + f * f) + r)
+
+
+@njit(cache=True, error_model="numpy")
+def _chain(level, starts, ends):
+    """The end of the chain of the scanned intervals ``(starts, ends)`` that holds ``level``
+    (every interval that starts before it and ends after extends it) and the scanned direction
+    that ends it (-1 where none moved it)."""
+    moved = True
+    j_end = -1
+    while moved:
+        moved = False
+        for j in range(len(starts)):
+            if starts[j] < level < ends[j]:
+                level, j_end, moved = ends[j], j, True
+    return level, j_end
+
+
+@njit(cache=True, error_model="numpy")
+def _creep(level, al_end, f_end, base, step, vx, vy, dx, dy, wx, wy, r, scratch, starts, ends,
+           resid):  # fmt: skip
+    """Extend the chain at ``level`` (the ``τ`` of the direction ``al_end``, residual ``f_end``)
+    by the scanned intervals (directions ``base + j step``: ``starts``, ``ends``, residuals
+    ``resid``), then by directions next to its end on the side where ``τ`` grows (``dτ/dα``
+    has the sign of ``-F``), each a link (it separates the agents from before the level to its
+    ``τ``), the step halved where a trial is none; where ``τ`` falls again the local maximum
+    between is refined (:func:`_climb`). Returns ``(level, α, F)`` of the chain's end,
+    ``F = 0`` at the local maximum of ``τ`` that ends it."""
+    level, j = _chain(level, starts, ends)
+    if j >= 0:
+        al_end, f_end = base + j * step, resid[j]
+    trial = np.empty(_PLAN)
+    delta = step
+    for _ in range(_N_CREEP):
+        if abs(f_end) <= _STATIONARY * (1.0 + level) or delta <= 1e-13:
+            break
+        x = al_end + (delta if f_end < 0.0 else -delta)
+        t, f = _tau(x, vx, vy, dx, dy, wx, wy, r, scratch)
+        top = -1.0
+        if t > level:
+            top, al_top, f_top = t, x, f
+        elif (f > 0.0) == (f_end < 0.0):  # τ falls again between: its local maximum
+            if f_end < 0.0:
+                top, al_top, f_top = _climb(al_end, x, f_end, f, level, al_end, f_end, vx, vy,
+                                            dx, dy, wx, wy, r, 0.0, trial, scratch)  # fmt: skip
+            else:
+                top, al_top, f_top = _climb(x, al_end, f, f_end, level, al_end, f_end, vx, vy,
+                                            dx, dy, wx, wy, r, 0.0, trial, scratch)  # fmt: skip
+            if top <= level:
+                break  # the end is the local maximum
+        if top > level:
+            a0, b, on_cap, dd, e = _frame(al_top, vx, vy, dx, dy, wx, wy)
+            if _first_root(a0, b, on_cap, dd, e, r) < level:
+                level, al_end, f_end = top, al_top, f_top
+                delta = min(2.0 * delta, step)
+                level, j = _chain(level, starts, ends)
+                if j >= 0:
+                    al_end, f_end = base + j * step, resid[j]
+                    delta = step
+                continue
+        delta *= 0.5
+    return level, al_end, f_end
+
+
+@njit(cache=True, error_model="numpy")
+def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, resid, plans):
     """``V_sl``: ``max_d τ(d)`` with ``w = v̄E d`` where its maximiser separates the agents at
     the start; elsewhere the best of the first contacts over :data:`_N_HEADINGS` evader
     headings, refined by golden section next to the best."""
@@ -485,7 +590,9 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, plans)
     # The bound max_d τ(d) is the value if its own line is met no sooner.
     trial = np.empty(_PLAN)
     wx, wy = e_speed * math.cos(heading), e_speed * math.sin(heading)
-    value = _first_contact(vx, vy, dx, dy, wx, wy, r, trial, scratch, scan, starts, ends, plans)
+    value = _first_contact(
+        vx, vy, dx, dy, wx, wy, r, trial, scratch, scan, starts, ends, resid, plans
+    )
     if value >= best * (1.0 - 1e-12):
         return best, heading
     plan[:] = trial
@@ -494,7 +601,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, plans)
     for k in range(1, _N_HEADINGS):
         be = heading + k * step
         t = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
-                           trial, scratch, scan, starts, ends, plans)  # fmt: skip
+                           trial, scratch, scan, starts, ends, resid, plans)  # fmt: skip
         if t > value:
             value, center = t, be
             plan[:] = trial
@@ -504,7 +611,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, plans)
     f = np.empty(2)
     for i, be in enumerate((x1, x2)):
         f[i] = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
-                              trial, scratch, scan, starts, ends, plans)  # fmt: skip
+                              trial, scratch, scan, starts, ends, resid, plans)  # fmt: skip
         if f[i] > value:
             value, center = f[i], be
             plan[:] = trial
@@ -519,7 +626,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, plans)
             slot = 1
         wx, wy = e_speed * math.cos(be), e_speed * math.sin(be)
         f[slot] = _first_contact(
-            vx, vy, dx, dy, wx, wy, r, trial, scratch, scan, starts, ends, plans
+            vx, vy, dx, dy, wx, wy, r, trial, scratch, scan, starts, ends, resid, plans
         )
         if f[slot] > value:
             value, center = f[slot], be
@@ -533,6 +640,7 @@ def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
     scan = np.empty((_N_SCAN + 1, 4))
     starts = np.empty(_N_SLOW)
     ends = np.empty(_N_SLOW)
+    resid = np.empty(_N_SLOW)
     buf = np.empty((_N_SLOW, _PLAN))
     for i in range(lo_row, hi_row):
         dx, dy = x[i, 4] - x[i, 0], x[i, 5] - x[i, 1]
@@ -546,11 +654,11 @@ def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
         vx, vy = x[i, 2], x[i, 3]
         if evader_speed > 0.0:
             times[i], heading[i] = _value(
-                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, scan, starts, ends, buf
+                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, scan, starts, ends, resid, buf
             )
         else:
             times[i] = _first_contact(vx, vy, dx, dy, w[i, 0], w[i, 1], r, plans[i], scratch,
-                                      scan, starts, ends, buf)  # fmt: skip
+                                      scan, starts, ends, resid, buf)  # fmt: skip
             heading[i] = math.atan2(w[i, 1], w[i, 0])
 
 
