@@ -124,13 +124,16 @@ def _secant(lo, hi, f_lo, f_hi):
 @njit(cache=True, error_model="numpy")
 def _narrow(lo, hi, f_lo, f_hi, side, x, fx):
     """The bracket after the value ``fx`` at ``x`` (``f_lo``, ``f_hi`` of opposite signs): the
-    end of the same sign moves, and an end kept twice in a row has its value halved."""
+    end of the same sign moves, and an end kept twice in a row has its value scaled by
+    Anderson-Björck's ``1 - fx / f_moved`` (halved where that is not positive)."""
     if (fx > 0.0) == (f_lo > 0.0):
         if side == 1:
-            f_hi *= 0.5
+            m = 1.0 - fx / f_lo
+            f_hi *= m if m > 0.0 else 0.5
         return x, hi, fx, f_hi, 1
     if side == -1:
-        f_lo *= 0.5
+        m = 1.0 - fx / f_hi
+        f_lo *= m if m > 0.0 else 0.5
     return lo, x, f_lo, fx, -1
 
 
@@ -411,7 +414,7 @@ def _gap_at(alpha, vx, vy, dx, dy, wx, wy, r, T):
 
 
 @njit(cache=True, error_model="numpy")
-def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, scan, starts, ends, resid, plans):
+def _first_contact(vx, vy, dx, dy, wx, wy, r, floor, plan, scratch, scan, starts, ends, resid):
     """The earliest capture ``T(w)`` of the line ``w`` and its plan.
 
     ``T(w) = max_d τ(d)`` wherever the maximiser separates the agents at the start
@@ -423,8 +426,8 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, scan, starts, ends,
     section), each direction that still separates there extending the chain to its ``τ``
     (which converges on the local maximum of ``τ`` that ends the chain)."""
     best = _best(vx, vy, dx, dy, wx, wy, r, 0.0, plan, scratch, scan)
-    if math.cos(plan[1]) * dx + math.sin(plan[1]) * dy > r:
-        return best
+    if best < floor or math.cos(plan[1]) * dx + math.sin(plan[1]) * dy > r:
+        return best  # below the floor it bounds the contact (no plan); above, it is the contact
     # A certificate from the scan: its intervals chained from 0 up to max τ (the maximiser's
     # own included) prove that no capture comes sooner.
     scan[_N_SCAN, 0], scan[_N_SCAN, 1], scan[_N_SCAN, 2] = plan[1], best, best
@@ -579,10 +582,11 @@ def _creep(level, al_end, f_end, base, step, vx, vy, dx, dy, wx, wy, r, scratch,
 
 
 @njit(cache=True, error_model="numpy")
-def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, resid, plans):
+def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, resid):
     """``V_sl``: ``max_d τ(d)`` with ``w = v̄E d`` where its maximiser separates the agents at
     the start; elsewhere the best of the first contacts over :data:`_N_HEADINGS` evader
-    headings, refined by golden section next to the best."""
+    headings, refined by golden section next to the best. A heading whose bound
+    ``max_d τ(d)`` is below the best so far (or the golden point kept) is not chained."""
     best = _best(vx, vy, dx, dy, 0.0, 0.0, r, e_speed, plan, scratch, scan)
     heading = plan[1]
     if math.cos(heading) * dx + math.sin(heading) * dy > r:
@@ -591,7 +595,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, resid,
     trial = np.empty(_PLAN)
     wx, wy = e_speed * math.cos(heading), e_speed * math.sin(heading)
     value = _first_contact(
-        vx, vy, dx, dy, wx, wy, r, trial, scratch, scan, starts, ends, resid, plans
+        vx, vy, dx, dy, wx, wy, r, -math.inf, trial, scratch, scan, starts, ends, resid
     )
     if value >= best * (1.0 - 1e-12):
         return best, heading
@@ -601,7 +605,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, resid,
     for k in range(1, _N_HEADINGS):
         be = heading + k * step
         t = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
-                           trial, scratch, scan, starts, ends, resid, plans)  # fmt: skip
+                           value, trial, scratch, scan, starts, ends, resid)  # fmt: skip
         if t > value:
             value, center = t, be
             plan[:] = trial
@@ -610,8 +614,10 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, resid,
     x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
     f = np.empty(2)
     for i, be in enumerate((x1, x2)):
+        # The second below the first is dropped by the first comparison: its bound will do.
+        floor = f[0] if i == 1 else -math.inf
         f[i] = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
-                              trial, scratch, scan, starts, ends, resid, plans)  # fmt: skip
+                              floor, trial, scratch, scan, starts, ends, resid)  # fmt: skip
         if f[i] > value:
             value, center = f[i], be
             plan[:] = trial
@@ -625,8 +631,9 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, resid,
             x2 = be = lo + g * (hi - lo)
             slot = 1
         wx, wy = e_speed * math.cos(be), e_speed * math.sin(be)
+        # A probe below the point kept is dropped by the next comparison: its bound will do.
         f[slot] = _first_contact(
-            vx, vy, dx, dy, wx, wy, r, trial, scratch, scan, starts, ends, resid, plans
+            vx, vy, dx, dy, wx, wy, r, f[1 - slot], trial, scratch, scan, starts, ends, resid
         )
         if f[slot] > value:
             value, center = f[slot], be
@@ -641,7 +648,6 @@ def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
     starts = np.empty(_N_SLOW)
     ends = np.empty(_N_SLOW)
     resid = np.empty(_N_SLOW)
-    buf = np.empty((_N_SLOW, _PLAN))
     for i in range(lo_row, hi_row):
         dx, dy = x[i, 4] - x[i, 0], x[i, 5] - x[i, 1]
         if math.hypot(dx, dy) <= r:
@@ -654,11 +660,11 @@ def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
         vx, vy = x[i, 2], x[i, 3]
         if evader_speed > 0.0:
             times[i], heading[i] = _value(
-                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, scan, starts, ends, resid, buf
+                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, scan, starts, ends, resid
             )
         else:
-            times[i] = _first_contact(vx, vy, dx, dy, w[i, 0], w[i, 1], r, plans[i], scratch,
-                                      scan, starts, ends, resid, buf)  # fmt: skip
+            times[i] = _first_contact(vx, vy, dx, dy, w[i, 0], w[i, 1], r, -math.inf, plans[i],
+                                      scratch, scan, starts, ends, resid)  # fmt: skip
             heading[i] = math.atan2(w[i, 1], w[i, 0])
 
 
@@ -727,12 +733,11 @@ def _scaled(x: FloatArray, params: GameParams) -> tuple[FloatArray, float, float
     """States in units ``āP = v̄P = 1`` (lengths ``v̄P²/āP``, times ``v̄P/āP``)."""
     a, v = params.pursuer_max_accel, params.pursuer_max_speed
     length = v * v / a
-    s = np.empty_like(x)
-    s[:, [0, 1, 4, 5]] = x[:, [0, 1, 4, 5]] / length
-    s[:, 2:4] = x[:, 2:4] / v
+    s = x / np.array([length, length, v, v, length, length])
     speed = np.hypot(s[:, 2], s[:, 3])
     over = speed > 1.0
-    s[over, 2:4] /= speed[over, None]  # rounding above the cap counts as on it
+    if over.any():
+        s[over, 2:4] /= speed[over, None]  # rounding above the cap counts as on it
     return s, length, v / a, v
 
 
@@ -746,13 +751,13 @@ def _run(x: FloatArray, w: FloatArray, params: GameParams, evader_speed: float, 
         _best_rows, n, s, np.ascontiguousarray(w / v), params.capture_radius / length,
         evader_speed / v, times, plans, heading,
     )  # fmt: skip
-    times *= unit_time
-    regime = plans[:, 0].astype(np.int64)
-    regime[regime == 0] = 1
     if single:
         return StraightLinePlan(
-            float(times[0]), float(heading[0]), float(plans[0, 1]), int(regime[0]), plans, params
-        )
+            float(times[0]) * unit_time, float(heading[0]), float(plans[0, 1]),
+            max(int(plans[0, 0]), 1), plans, params,
+        )  # fmt: skip
+    times *= unit_time
+    regime = np.maximum(plans[:, 0], 1.0).astype(np.int64)
     return StraightLinePlan(times, heading, plans[:, 1].copy(), regime, plans, params)
 
 
@@ -789,13 +794,12 @@ def intercept(
         w = np.broadcast_to(w, (len(x), 2))
     if w.shape != (len(x), 2):
         raise ValueError(f"evader_velocity must be (2,) or ({len(x)}, 2), got {w.shape}")
-    if not np.all(np.isfinite(w)):
-        raise ValueError("evader_velocity must be finite")
     speed = np.hypot(w[:, 0], w[:, 1])
-    if np.any(speed > params.evader_max_speed * (1.0 + 1e-9)):
-        raise ValueError(
-            f"evader_velocity above v̄E = {params.evader_max_speed}: max {speed.max():.6g}"
-        )
+    top = speed.max() if len(speed) else 0.0
+    if not np.isfinite(top) and not np.all(np.isfinite(w)):
+        raise ValueError("evader_velocity must be finite")
+    if top > params.evader_max_speed * (1.0 + 1e-9):
+        raise ValueError(f"evader_velocity above v̄E = {params.evader_max_speed}: max {top:.6g}")
     return _run(x, np.array(w, dtype=np.float64), params, 0.0, single)
 
 
