@@ -112,6 +112,27 @@ def test_value_matches_the_cone_program(case):
     _agrees_with_the_oracle(*_oracle_cases(10, seed=100)[case])
 
 
+def test_a_gap_that_dips_below_zero_only_on_the_slide():
+    """A line met in a flyby where the separating direction's gap is positive at the start and
+    where the pursuer reaches its cap, negative only while it slides: its last root is on the
+    slide. The cone program's earliest capture (0.5817 s) is the solver's; the first branch's
+    quadratic root would end that direction's interval, and the chain, at 0.5753 s."""
+    params = GameParams(capture_radius=0.2)
+    x = np.array([0.0, 0.0, 1.4775668726915223, -1.347885802553241, 1.0569839904086702,
+                  -0.7817487668615715])  # fmt: skip
+    w = np.array([0.04860795393311258, 0.49763165776951573])
+    t = intercept(x, w, params).capture_time
+    unit = params.pursuer_max_speed / params.pursuer_max_accel
+    coarse, fine = (
+        earliest_capture_near(
+            x, w, params, n, t, halfwidth=1e-3 * unit, scan=0.1 * unit, tol=1e-10 * unit
+        )
+        for n in (100, 200)
+    )
+    assert fine >= t - 1e-8 * unit
+    assert fine - t <= abs(coarse - fine) + 1e-8 * unit
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("case", range(100))
 def test_value_matches_the_cone_program_on_100_states(case):
