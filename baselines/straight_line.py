@@ -141,26 +141,31 @@ def _narrow(lo, hi, f_lo, f_hi, side, x, fx):
 def _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, offset, slope, by_time):
     """The ``θT`` in the bracket where ``X(θT) + offset - slope T(θT)`` vanishes, on the paths
     of :func:`_path` (the gap ``φ``, with ``offset = r - d·Δ`` and ``slope = e``); with
-    ``by_time``, where ``T(θT) + offset`` does (the path of duration ``-offset``)."""
+    ``by_time``, where ``T(θT) + offset`` does (the path of duration ``-offset``). Returns the
+    root with a guess of its path's entry angle and the guess's width (:func:`_entry`)."""
     side = 0
     x = lo
+    th1, prev = math.nan, math.nan  # the last path's entry angle, for the next path's guess
     for _ in range(_N_ROOT):
         x = _secant(lo, hi, f_lo, f_hi)
-        tt, xx = _path(x, a0, b, on_cap)[:2]
+        tt, xx, _yy, th1 = _path(x, a0, b, on_cap, th1, 4.0 * abs(x - prev) + 1e-9)[:4]
+        prev = x
         fx = (tt + offset) if by_time else (xx + offset - slope * tt)
         if fx == 0.0:
-            return x
+            return x, th1, 1e-9
         lo, hi, f_lo, f_hi, side = _narrow(lo, hi, f_lo, f_hi, side, x, fx)
         if abs(hi - lo) <= _XTOL:
             break
-    return lo if abs(f_lo) <= abs(f_hi) else hi
+    root = lo if abs(f_lo) <= abs(f_hi) else hi
+    return root, th1, 4.0 * abs(root - x) + 1e-9
 
 
 @njit(cache=True, error_model="numpy")
-def _entry(th_t, a0, b, on_cap):
+def _entry(th_t, a0, b, on_cap, guess, width):
     """The entry angle ``θ1`` of the optimal path whose slide ends at ``θT`` (``th_t``):
     the root of :func:`_arc`'s mismatch in ``[θT, hi]``, ``hi`` the nearer of the tangency
-    limit ``cos θ1 = cos θT / 2`` and ``t1 = 0`` (``cos θ1 = a0``)."""
+    limit ``cos θ1 = cos θT / 2`` and ``t1 = 0`` (``cos θ1 = a0``). A ``guess`` inside
+    (NaN: none) narrows the bracket first to ``guess ± width``."""
     cos_t = math.cos(th_t)
     hug = math.acos(min(max(0.5 * cos_t, -1.0), 1.0))
     start = math.atan2(b, a0) if on_cap else math.acos(min(max(a0, -1.0), 1.0))
@@ -168,12 +173,37 @@ def _entry(th_t, a0, b, on_cap):
     lo = th_t
     if hi <= lo:
         return lo
-    f_lo = _arc(lo, cos_t, a0, b)[0]
-    if f_lo <= 0.0:
-        return lo
-    f_hi = _arc(hi, cos_t, a0, b)[0]
-    if f_hi >= 0.0:
-        return hi
+    f_lo = f_hi = math.nan
+    if lo < guess < hi:  # the mismatch falls from f(lo) > 0 to f(hi) < 0
+        g = _arc(guess, cos_t, a0, b)[0]
+        if g == 0.0:
+            return guess
+        if g > 0.0:
+            lo, f_lo = guess, g
+            x = guess + width
+            if x < hi:
+                g = _arc(x, cos_t, a0, b)[0]
+                if g < 0.0:
+                    hi, f_hi = x, g
+                else:
+                    lo, f_lo = x, g
+        else:
+            hi, f_hi = guess, g
+            x = guess - width
+            if x > lo:
+                g = _arc(x, cos_t, a0, b)[0]
+                if g > 0.0:
+                    lo, f_lo = x, g
+                else:
+                    hi, f_hi = x, g
+    if np.isnan(f_lo):
+        f_lo = _arc(lo, cos_t, a0, b)[0]
+        if f_lo <= 0.0:
+            return lo
+    if np.isnan(f_hi):
+        f_hi = _arc(hi, cos_t, a0, b)[0]
+        if f_hi >= 0.0:
+            return hi
     side = 0
     for _ in range(_N_ROOT):
         x = _secant(lo, hi, f_lo, f_hi)
@@ -187,11 +217,12 @@ def _entry(th_t, a0, b, on_cap):
 
 
 @njit(cache=True, error_model="numpy")
-def _path(th_t, a0, b, on_cap):
+def _path(th_t, a0, b, on_cap, guess=math.nan, width=0.0):
     """The support path whose slide ends at ``θT``: ``(T, X, Y, θ1, t1, c, cx)`` with ``T`` its
-    duration and ``(X, Y)`` its displacement in the frame of ``d`` (``b >= 0``)."""
+    duration and ``(X, Y)`` its displacement in the frame of ``d`` (``b >= 0``); ``guess`` and
+    ``width`` of its entry angle as in :func:`_entry`."""
     cos_t = math.cos(th_t)
-    th1 = _entry(th_t, a0, b, on_cap)
+    th1 = _entry(th_t, a0, b, on_cap, guess, width)
     _g, k, cx, s1, t1, q = _arc(th1, cos_t, a0, b)
     r0 = cos_t - a0
     rho1 = max(cos_t - math.cos(th1), 0.0)
@@ -245,8 +276,8 @@ def _tau(alpha, vx, vy, dx, dy, wx, wy, r, out):
         # Branch 2: the slide ends at θT in (0, hi]; φ rises from < 0 to > 0 along θT -> 0.
         lo = 0.0  # φ(lo) > 0 > φ(hi)
         f_lo = (1.0 - e) * (t2 - t3)
-        th = _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, r - dd, e, False)
-        tt, _xx, yy, th1, t1, c, cx = _path(th, a0, b, on_cap)
+        th, guess, width = _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, r - dd, e, False)
+        tt, _xx, yy, th1, t1, c, cx = _path(th, a0, b, on_cap, guess, width)
         out[0], out[3], out[4], out[5], out[6], out[7], out[8] = 2.0, th, th1, t1, c, cx, tt
         return tt, sign * yy - dp - ep * tt
     # Branch 1: full thrust along d; the larger root of T²/2 + (a0 - e) T + r - d·Δ.
@@ -374,8 +405,9 @@ def _support(a0, b, on_cap, T):
     t2, x2 = _path(0.0, a0, b, on_cap)[:2]
     if T >= t2:
         return x2 + T - t2
-    th = _slide_root(0.0, math.asin(min(b, 1.0)), t2 - T, t_h - T, a0, b, on_cap, -T, 0.0, True)
-    return _path(th, a0, b, on_cap)[1]
+    th, guess, width = _slide_root(0.0, math.asin(min(b, 1.0)), t2 - T, t_h - T, a0, b, on_cap,
+                                   -T, 0.0, True)  # fmt: skip
+    return _path(th, a0, b, on_cap, guess, width)[1]
 
 
 @njit(cache=True, error_model="numpy")
@@ -401,9 +433,9 @@ def _first_root(a0, b, on_cap, dd, e, r):
     if disc > 0.0 and small <= t_h:
         return small
     phi_h = a0 * t_h + 0.5 * t_h * t_h + c0 - e * t_h
-    th = _slide_root(math.asin(min(b, 1.0)), th_min, phi_h, x_min + c0 - e * t_min,
-                     a0, b, on_cap, c0, e, False)  # fmt: skip
-    return _path(th, a0, b, on_cap)[0]
+    th, guess, width = _slide_root(math.asin(min(b, 1.0)), th_min, phi_h, x_min + c0 - e * t_min,
+                                   a0, b, on_cap, c0, e, False)  # fmt: skip
+    return _path(th, a0, b, on_cap, guess, width)[0]
 
 
 @njit(cache=True, error_model="numpy")
