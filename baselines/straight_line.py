@@ -28,10 +28,13 @@ follows; in short:
   ``V_sl = max_d τ(d)`` with ``w = v̄E d``, and the evader runs along ``d*``. On the third
   branch ``τ(d) = (d·Δ + D(d) - r) / (v̄P - d·w)`` in closed form.
 
-The maximum over ``d`` is a scan of :data:`_N_SCAN` directions refined by Illinois on the
-stationarity ``d⊥·(S(d, τ) - q(τ)) = 0`` (``S`` the support point; the envelope theorem gives it).
-Every kernel is scalar and compiled (``numba``, cached); the batch runs over threads
-(:func:`baselines.numerics.run_rows`).
+The maximum over ``d`` is a scan of :data:`_N_SCAN` directions refined by regula falsi on the
+stationarity ``F = d⊥·(S(d, τ) - q(τ)) = 0`` (``S`` the support point; the envelope theorem gives
+it). Where a fast pursuer meets the line in a flyby, the earliest capture is the end of the chain
+of separating intervals ``(a(d), τ(d))`` from 0, which creeps from the scan's chain to the local
+maximum of ``τ`` that ends it; there ``φ = F = 0``, so the plan's point is ``r`` from the evader:
+the chain proves no capture sooner and the plan exhibits one then. Every kernel is scalar and
+compiled (``numba``, cached); the batch runs over threads (:func:`baselines.numerics.run_rows`).
 
 The tests hold it to an independent convex program (``tests/reference/straight_line_socp.py``)
 and, where the cap is out of reach, to :func:`baselines.nash.solve`.
@@ -324,8 +327,8 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
 
     The scan bounds ``τ`` in every direction in closed form (:func:`_upper`) and computes it
     exactly only where the bound beats the best so far, and next to the best.
-    ``scan`` (``(_N_SCAN, 3)``) receives the directions, ``τ`` (NaN where only bounded) and the
-    bounds."""
+    ``scan`` (``(_N_SCAN + 1, 4)``) receives the directions, ``τ`` (NaN where only bounded),
+    the bounds and the stationarity residuals, its last row the maximiser's."""
     step = 2.0 * math.pi / _N_SCAN
     base = math.atan2(dy, dx)
     for i in range(_N_SCAN):
@@ -357,8 +360,10 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
     else:
         lo, hi, f_hi = base + (i_best - 1) * step, base + i_best * step, scan[i_best, 3]
         f_lo = scan[(i_best - 1) % _N_SCAN, 3]
-    return _climb(lo, hi, f_lo, f_hi, best, plan[1], scan[i_best, 3], vx, vy, dx, dy, wx, wy, r,
-                  evader_speed, plan, scratch)[0]  # fmt: skip
+    best, al, f = _climb(lo, hi, f_lo, f_hi, best, plan[1], scan[i_best, 3], vx, vy, dx, dy, wx,
+                         wy, r, evader_speed, plan, scratch)  # fmt: skip
+    scan[_N_SCAN, 0], scan[_N_SCAN, 1], scan[_N_SCAN, 2], scan[_N_SCAN, 3] = al, best, best, f
+    return best
 
 
 @njit(cache=True, error_model="numpy")
@@ -446,51 +451,32 @@ def _gap_at(alpha, vx, vy, dx, dy, wx, wy, r, T):
 
 
 @njit(cache=True, error_model="numpy")
-def _first_contact(vx, vy, dx, dy, wx, wy, r, floor, plan, scratch, scan, starts, ends, resid):
+def _first_contact(vx, vy, dx, dy, wx, wy, r, floor, plan, scratch, scan, starts, grid):
     """The earliest capture ``T(w)`` of the line ``w`` and its plan.
 
     ``T(w) = max_d τ(d)`` wherever the maximiser separates the agents at the start
     (``d·Δ > r``): then no capture comes sooner. Elsewhere a fast pursuer can meet the line
     before ``max_d τ``, and then leave it (reachability at ``T`` does not last): the times
     ``T`` at which ``d`` still separates form the interval ``(a(d), τ(d))``, and ``T(w)`` is the
-    end of the chain of these intervals that starts at 0: over :data:`_N_SLOW` directions, then
-    checked against every direction (the least gap at the chain's end, refined by golden
-    section), each direction that still separates there extending the chain to its ``τ``
-    (which converges on the local maximum of ``τ`` that ends the chain)."""
+    end of the chain of these intervals that starts at 0: the scan's intervals, extended by
+    :func:`_creep` to the local maximum of ``τ`` that ends the chain, where the plan's point is
+    ``sqrt(r² + F²)`` from the evader (:func:`_contact`). Where the creep ends elsewhere, over
+    :data:`_N_SLOW` directions, each chain's end checked against every direction (the least gap,
+    refined by golden section) and a direction that still separates there starting the next.
+    Below ``floor`` the bound ``max_d τ`` is returned as it is."""
     best = _best(vx, vy, dx, dy, wx, wy, r, 0.0, plan, scratch, scan)
     if best < floor or math.cos(plan[1]) * dx + math.sin(plan[1]) * dy > r:
         return best  # below the floor it bounds the contact (no plan); above, it is the contact
-    # A certificate from the scan: its intervals chained from 0 up to max τ (the maximiser's
-    # own included) prove that no capture comes sooner.
-    scan[_N_SCAN, 0], scan[_N_SCAN, 1], scan[_N_SCAN, 2] = plan[1], best, best
-    level = 0.0
-    moved = True
-    while moved and level < best:
-        moved = False
-        for j in range(_N_SCAN + 1):
-            if scan[j, 2] <= level:
-                continue
-            a0, b, on_cap, dd, e = _frame(scan[j, 0], vx, vy, dx, dy, wx, wy)
-            if _first_root(a0, b, on_cap, dd, e, r) >= level:
-                continue
-            if np.isnan(scan[j, 1]):
-                scan[j, 1], scan[j, 3] = _tau(scan[j, 0], vx, vy, dx, dy, wx, wy, r, scratch)
-            if scan[j, 1] > level:
-                level, moved = scan[j, 1], True
+    # The scan's intervals (the maximiser's included) chained from 0: up to max τ they prove
+    # that no capture comes sooner; short of it the chain creeps on to the local maximum of τ
+    # that ends it, where the plan's point is within sqrt(r² + F²) of the evader (the contact).
+    m = _N_SCAN + 1
+    starts[:m] = np.nan
+    base = math.atan2(dy, dx)
+    level, al_end, f_end = _creep(0.0, base, 0.0, 2.0 * math.pi / _N_SCAN, vx, vy, dx, dy, wx, wy,
+                                  r, scratch, scan[:m], starts[:m], best)  # fmt: skip
     if level >= best:
         return best
-    base = math.atan2(dy, dx)
-    # The scan's chain extended by creeping to the local maximum of τ that ends it: there the
-    # plan's point is within sqrt(r² + F²) of the evader, so the chain's end is the contact.
-    for j in range(_N_SCAN):
-        if np.isnan(scan[j, 1]):
-            scan[j, 1], scan[j, 3] = _tau(scan[j, 0], vx, vy, dx, dy, wx, wy, r, scratch)
-        ends[j], resid[j] = scan[j, 1], scan[j, 3]
-        a0, b, on_cap, dd, e = _frame(scan[j, 0], vx, vy, dx, dy, wx, wy)
-        starts[j] = _first_root(a0, b, on_cap, dd, e, r)
-    level, al_end, f_end = _creep(0.0, base, 0.0, base, 2.0 * math.pi / _N_SCAN, vx, vy, dx, dy,
-                                  wx, wy, r, scratch, starts[:_N_SCAN], ends[:_N_SCAN],
-                                  resid[:_N_SCAN])  # fmt: skip
     if _contact(f_end, r, level):
         _tau(al_end, vx, vy, dx, dy, wx, wy, r, plan)
         return level
@@ -499,14 +485,12 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, floor, plan, scratch, scan, starts
     m = len(starts)
     step = 2.0 * math.pi / m
     for j in range(m):
-        al = base + j * step
-        ends[j], resid[j] = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)
-        a0, b, on_cap, dd, e = _frame(al, vx, vy, dx, dy, wx, wy)
-        starts[j] = _first_root(a0, b, on_cap, dd, e, r)
+        grid[j, 0], grid[j, 1], grid[j, 2], grid[j, 3] = base + j * step, np.nan, np.inf, np.nan
+    starts[:] = np.nan
     level, al_end, f_end = 0.0, base, 0.0
     for _ in range(_N_ROUNDS):
-        level, al_end, f_end = _creep(level, al_end, f_end, base, step, vx, vy, dx, dy, wx, wy, r,
-                                      scratch, starts, ends, resid)  # fmt: skip
+        level, al_end, f_end = _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r,
+                                      scratch, grid, starts, math.inf)  # fmt: skip
         _tau(al_end, vx, vy, dx, dy, wx, wy, r, plan)
         if _contact(f_end, r, level):
             break  # the plan's point is within sqrt(r² + F²) of the evader at the level
@@ -553,37 +537,46 @@ def _contact(f, r, level):
 
 
 @njit(cache=True, error_model="numpy")
-def _chain(level, starts, ends):
-    """The end of the chain of the scanned intervals ``(starts, ends)`` that holds ``level``
-    (every interval that starts before it and ends after extends it) and the scanned direction
-    that ends it (-1 where none moved it)."""
+def _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch):
+    """The end of the chain of the scanned intervals that holds ``level`` (every interval that
+    starts before it and ends after extends it) and the scanned direction that ends it (-1
+    where none moved it). ``grid`` rows: the direction, its ``τ`` and residual ``F`` (NaN until
+    needed), a bound of ``τ``; ``starts`` the first roots (NaN until needed)."""
     moved = True
     j_end = -1
     while moved:
         moved = False
         for j in range(len(starts)):
-            if starts[j] < level < ends[j]:
-                level, j_end, moved = ends[j], j, True
+            if grid[j, 2] <= level:
+                continue
+            if np.isnan(grid[j, 1]):
+                grid[j, 1], grid[j, 3] = _tau(grid[j, 0], vx, vy, dx, dy, wx, wy, r, scratch)
+            if grid[j, 1] <= level:
+                continue
+            if np.isnan(starts[j]):
+                a0, b, on_cap, dd, e = _frame(grid[j, 0], vx, vy, dx, dy, wx, wy)
+                starts[j] = _first_root(a0, b, on_cap, dd, e, r)
+            if starts[j] < level:
+                level, j_end, moved = grid[j, 1], j, True
     return level, j_end
 
 
 @njit(cache=True, error_model="numpy")
-def _creep(level, al_end, f_end, base, step, vx, vy, dx, dy, wx, wy, r, scratch, starts, ends,
-           resid):  # fmt: skip
+def _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r, scratch, grid, starts, ceil):
     """Extend the chain at ``level`` (the ``τ`` of the direction ``al_end``, residual ``f_end``)
-    by the scanned intervals (directions ``base + j step``: ``starts``, ``ends``, residuals
-    ``resid``), then by directions next to its end on the side where ``τ`` grows (``dτ/dα``
-    has the sign of ``-F``), each a link (it separates the agents from before the level to its
-    ``τ``), the step halved where a trial is none; where ``τ`` falls again the local maximum
-    between is refined (:func:`_climb`). Returns ``(level, α, F)`` of the chain's end,
-    ``F = 0`` at the local maximum of ``τ`` that ends it."""
-    level, j = _chain(level, starts, ends)
+    by the scanned intervals (:func:`_chain`), then by directions next to its end on the side
+    where ``τ`` grows (``dτ/dα`` has the sign of ``-F``), each a link (it separates the agents
+    from before the level to its ``τ``), the steps at most ``step`` and halved where a trial is
+    none; where ``τ`` falls again the local maximum between is refined (:func:`_climb`); it
+    stops at ``ceil``. Returns ``(level, α, F)`` of the chain's end, ``F = 0`` at the local
+    maximum of ``τ`` that ends it."""
+    level, j = _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
     if j >= 0:
-        al_end, f_end = base + j * step, resid[j]
+        al_end, f_end = grid[j, 0], grid[j, 3]
     trial = np.empty(_PLAN)
     delta = step
     for _ in range(_N_CREEP):
-        if abs(f_end) <= _STATIONARY * (1.0 + level) or delta <= 1e-13:
+        if abs(f_end) <= _STATIONARY * (1.0 + level) or delta <= 1e-13 or level >= ceil:
             break
         x = al_end + (delta if f_end < 0.0 else -delta)
         t, f = _tau(x, vx, vy, dx, dy, wx, wy, r, scratch)
@@ -604,9 +597,9 @@ def _creep(level, al_end, f_end, base, step, vx, vy, dx, dy, wx, wy, r, scratch,
             if _first_root(a0, b, on_cap, dd, e, r) < level:
                 level, al_end, f_end = top, al_top, f_top
                 delta = min(2.0 * delta, step)
-                level, j = _chain(level, starts, ends)
+                level, j = _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
                 if j >= 0:
-                    al_end, f_end = base + j * step, resid[j]
+                    al_end, f_end = grid[j, 0], grid[j, 3]
                     delta = step
                 continue
         delta *= 0.5
@@ -614,7 +607,7 @@ def _creep(level, al_end, f_end, base, step, vx, vy, dx, dy, wx, wy, r, scratch,
 
 
 @njit(cache=True, error_model="numpy")
-def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, resid):
+def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, grid):
     """``V_sl``: ``max_d τ(d)`` with ``w = v̄E d`` where its maximiser separates the agents at
     the start; elsewhere the best of the first contacts over :data:`_N_HEADINGS` evader
     headings, refined by golden section next to the best. A heading whose bound
@@ -626,9 +619,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, resid)
     # The bound max_d τ(d) is the value if its own line is met no sooner.
     trial = np.empty(_PLAN)
     wx, wy = e_speed * math.cos(heading), e_speed * math.sin(heading)
-    value = _first_contact(
-        vx, vy, dx, dy, wx, wy, r, -math.inf, trial, scratch, scan, starts, ends, resid
-    )
+    value = _first_contact(vx, vy, dx, dy, wx, wy, r, -math.inf, trial, scratch, scan, starts, grid)
     if value >= best * (1.0 - 1e-12):
         return best, heading
     plan[:] = trial
@@ -637,7 +628,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, resid)
     for k in range(1, _N_HEADINGS):
         be = heading + k * step
         t = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
-                           value, trial, scratch, scan, starts, ends, resid)  # fmt: skip
+                           value, trial, scratch, scan, starts, grid)  # fmt: skip
         if t > value:
             value, center = t, be
             plan[:] = trial
@@ -649,7 +640,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, resid)
         # The second below the first is dropped by the first comparison: its bound will do.
         floor = f[0] if i == 1 else -math.inf
         f[i] = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
-                              floor, trial, scratch, scan, starts, ends, resid)  # fmt: skip
+                              floor, trial, scratch, scan, starts, grid)  # fmt: skip
         if f[i] > value:
             value, center = f[i], be
             plan[:] = trial
@@ -665,7 +656,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, resid)
         wx, wy = e_speed * math.cos(be), e_speed * math.sin(be)
         # A probe below the point kept is dropped by the next comparison: its bound will do.
         f[slot] = _first_contact(
-            vx, vy, dx, dy, wx, wy, r, f[1 - slot], trial, scratch, scan, starts, ends, resid
+            vx, vy, dx, dy, wx, wy, r, f[1 - slot], trial, scratch, scan, starts, grid
         )
         if f[slot] > value:
             value, center = f[slot], be
@@ -678,8 +669,7 @@ def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
     scratch = np.empty(_PLAN)
     scan = np.empty((_N_SCAN + 1, 4))
     starts = np.empty(_N_SLOW)
-    ends = np.empty(_N_SLOW)
-    resid = np.empty(_N_SLOW)
+    grid = np.empty((_N_SLOW, 4))
     for i in range(lo_row, hi_row):
         dx, dy = x[i, 4] - x[i, 0], x[i, 5] - x[i, 1]
         if math.hypot(dx, dy) <= r:
@@ -692,11 +682,11 @@ def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
         vx, vy = x[i, 2], x[i, 3]
         if evader_speed > 0.0:
             times[i], heading[i] = _value(
-                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, scan, starts, ends, resid
+                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, scan, starts, grid
             )
         else:
             times[i] = _first_contact(vx, vy, dx, dy, w[i, 0], w[i, 1], r, -math.inf, plans[i],
-                                      scratch, scan, starts, ends, resid)  # fmt: skip
+                                      scratch, scan, starts, grid)  # fmt: skip
             heading[i] = math.atan2(w[i, 1], w[i, 0])
 
 

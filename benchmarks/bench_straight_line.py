@@ -12,8 +12,9 @@ after a warm-up) and prints the median (min, max), the throughput and the time p
 figure is the median over ``--singles`` states each timed as a (6,) input. States: the
 environment's initial distribution (``pe_env.core.sample_initial_states``, default game bounds)
 with the pursuer's velocity redrawn uniformly in its speed disk (30% on the cap); lines: uniform
-headings at full evader speed. The share of states that need the flyby chain (the slow path) is
-printed too.
+headings at full evader speed. The share of states whose best line is not a tail chase (a fold:
+the value's search over headings, the slow path) is printed too, with the share of the batch's
+time those states take on their own (where they are 64 or more, threaded as the batch is).
 """
 
 from __future__ import annotations
@@ -82,9 +83,16 @@ def _batch(params: GameParams, size: int, args: argparse.Namespace) -> None:
     x, w = states_for(size, params, args.seed)
     sol = straight_line_value(x, params)
     turn = np.angle(np.exp(1j * (sol.evader_heading - sol.direction)))
-    slow = np.mean(np.abs(turn) > 1e-9)
+    slow = np.abs(turn) > 1e-9
     runs = _time(functools.partial(straight_line_value, x, params), args.repeats)
-    print(_line("straight_line_value", size, runs) + f"  (not a tail chase: {slow:.2%})")
+    share = ""
+    if slow.sum() >= 64:  # threaded as the batch is
+        alone = _time(functools.partial(straight_line_value, x[slow], params), args.repeats)
+        share = f", {statistics.median(alone) / statistics.median(runs):.0%} of the time"
+    print(
+        _line("straight_line_value", size, runs)
+        + f"  (not a tail chase: {np.mean(slow):.2%}{share})"
+    )
     print(_line("intercept", size, _time(functools.partial(intercept, x, w, params), args.repeats)))
     runs = _time(functools.partial(nash.solve, x, params), args.repeats)
     print(_line("nash.solve (paper)", size, runs))
