@@ -350,10 +350,11 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
         if scan[i_next, 1] > best:
             best, i_best = scan[i_next, 1], i_next
             plan[:] = scratch
-    for i in ((i_best - 1) % _N_SCAN, (i_best + 1) % _N_SCAN):
-        if np.isnan(scan[i, 3]):
-            _scan_exact(i, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, scratch)
-    # dτ/dα has the sign of -F: bracket the maximum next to the best scan point.
+    # dτ/dα has the sign of -F: bracket the maximum next to the best scan point, on the side
+    # where τ grows (the other neighbour's bound is below the best if it is not computed).
+    i = (i_best + 1) % _N_SCAN if scan[i_best, 3] < 0.0 else (i_best - 1) % _N_SCAN
+    if np.isnan(scan[i, 3]):
+        _scan_exact(i, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, scratch)
     if scan[i_best, 3] < 0.0:
         lo, hi, f_lo = base + i_best * step, base + (i_best + 1) * step, scan[i_best, 3]
         f_hi = scan[(i_best + 1) % _N_SCAN, 3]
