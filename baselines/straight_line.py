@@ -28,10 +28,13 @@ follows; in short:
   ``V_sl = max_d τ(d)`` with ``w = v̄E d``, and the evader runs along ``d*``. On the third
   branch ``τ(d) = (d·Δ + D(d) - r) / (v̄P - d·w)`` in closed form.
 
-The maximum over ``d`` is a scan of :data:`_N_SCAN` directions refined by Illinois on the
-stationarity ``d⊥·(S(d, τ) - q(τ)) = 0`` (``S`` the support point; the envelope theorem gives it).
-Every kernel is scalar and compiled (``numba``, cached); the batch runs over threads
-(:func:`baselines.numerics.run_rows`).
+The maximum over ``d`` is a scan of :data:`_N_SCAN` directions refined by regula falsi on the
+stationarity ``F = d⊥·(S(d, τ) - q(τ)) = 0`` (``S`` the support point; the envelope theorem gives
+it). Where a fast pursuer meets the line in a flyby, the earliest capture is the end of the chain
+of separating intervals ``(a(d), τ(d))`` from 0, which creeps from the scan's chain to the local
+maximum of ``τ`` that ends it; there ``φ = F = 0``, so the plan's point is ``r`` from the evader:
+the chain proves no capture sooner and the plan exhibits one then. Every kernel is scalar and
+compiled (``numba``, cached); the batch runs over threads (:func:`baselines.numerics.run_rows`).
 
 The tests hold it to an independent convex program (``tests/reference/straight_line_socp.py``)
 and, where the cap is out of reach, to :func:`baselines.nash.solve`.
@@ -68,8 +71,14 @@ _N_HEADINGS = 24
 _N_GOLDEN = 44
 # Golden steps of the least gap over directions (to 1e-5 rad: the gap is quadratic there).
 _N_GAP_GOLDEN = 24
-# Rounds of the chain and its check against every direction.
+# Rounds of the chain and its check against every direction; trial steps of one round's creep.
 _N_ROUNDS = 24
+_N_CREEP = 200
+# The stationarity residual (relative to ``1 + T``) at which a chain's end is its local maximum
+# of τ; how much farther than ``r`` (relative to ``1 + T``, scaled units) the plan's point at the
+# chain's end may be from the evader for the end to count as the contact.
+_STATIONARY = 1e-12
+_CONTACT = 1e-10
 # Steps and tolerance of the scalar roots.
 _N_ROOT = 80
 _XTOL = 1e-15
@@ -118,13 +127,16 @@ def _secant(lo, hi, f_lo, f_hi):
 @njit(cache=True, error_model="numpy")
 def _narrow(lo, hi, f_lo, f_hi, side, x, fx):
     """The bracket after the value ``fx`` at ``x`` (``f_lo``, ``f_hi`` of opposite signs): the
-    end of the same sign moves, and an end kept twice in a row has its value halved."""
+    end of the same sign moves, and an end kept twice in a row has its value scaled by
+    Anderson-Björck's ``1 - fx / f_moved`` (halved where that is not positive)."""
     if (fx > 0.0) == (f_lo > 0.0):
         if side == 1:
-            f_hi *= 0.5
+            m = 1.0 - fx / f_lo
+            f_hi *= m if m > 0.0 else 0.5
         return x, hi, fx, f_hi, 1
     if side == -1:
-        f_lo *= 0.5
+        m = 1.0 - fx / f_hi
+        f_lo *= m if m > 0.0 else 0.5
     return lo, x, f_lo, fx, -1
 
 
@@ -132,26 +144,31 @@ def _narrow(lo, hi, f_lo, f_hi, side, x, fx):
 def _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, offset, slope, by_time):
     """The ``θT`` in the bracket where ``X(θT) + offset - slope T(θT)`` vanishes, on the paths
     of :func:`_path` (the gap ``φ``, with ``offset = r - d·Δ`` and ``slope = e``); with
-    ``by_time``, where ``T(θT) + offset`` does (the path of duration ``-offset``)."""
+    ``by_time``, where ``T(θT) + offset`` does (the path of duration ``-offset``). Returns the
+    root with a guess of its path's entry angle and the guess's width (:func:`_entry`)."""
     side = 0
     x = lo
+    th1, prev = math.nan, math.nan  # the last path's entry angle, for the next path's guess
     for _ in range(_N_ROOT):
         x = _secant(lo, hi, f_lo, f_hi)
-        tt, xx = _path(x, a0, b, on_cap)[:2]
+        tt, xx, _yy, th1 = _path(x, a0, b, on_cap, th1, 4.0 * abs(x - prev) + 1e-9)[:4]
+        prev = x
         fx = (tt + offset) if by_time else (xx + offset - slope * tt)
         if fx == 0.0:
-            return x
+            return x, th1, 1e-9
         lo, hi, f_lo, f_hi, side = _narrow(lo, hi, f_lo, f_hi, side, x, fx)
         if abs(hi - lo) <= _XTOL:
             break
-    return lo if abs(f_lo) <= abs(f_hi) else hi
+    root = lo if abs(f_lo) <= abs(f_hi) else hi
+    return root, th1, 4.0 * abs(root - x) + 1e-9
 
 
 @njit(cache=True, error_model="numpy")
-def _entry(th_t, a0, b, on_cap):
+def _entry(th_t, a0, b, on_cap, guess, width):
     """The entry angle ``θ1`` of the optimal path whose slide ends at ``θT`` (``th_t``):
     the root of :func:`_arc`'s mismatch in ``[θT, hi]``, ``hi`` the nearer of the tangency
-    limit ``cos θ1 = cos θT / 2`` and ``t1 = 0`` (``cos θ1 = a0``)."""
+    limit ``cos θ1 = cos θT / 2`` and ``t1 = 0`` (``cos θ1 = a0``). A ``guess`` inside
+    (NaN: none) narrows the bracket first to ``guess ± width``."""
     cos_t = math.cos(th_t)
     hug = math.acos(min(max(0.5 * cos_t, -1.0), 1.0))
     start = math.atan2(b, a0) if on_cap else math.acos(min(max(a0, -1.0), 1.0))
@@ -159,12 +176,37 @@ def _entry(th_t, a0, b, on_cap):
     lo = th_t
     if hi <= lo:
         return lo
-    f_lo = _arc(lo, cos_t, a0, b)[0]
-    if f_lo <= 0.0:
-        return lo
-    f_hi = _arc(hi, cos_t, a0, b)[0]
-    if f_hi >= 0.0:
-        return hi
+    f_lo = f_hi = math.nan
+    if lo < guess < hi:  # the mismatch falls from f(lo) > 0 to f(hi) < 0
+        g = _arc(guess, cos_t, a0, b)[0]
+        if g == 0.0:
+            return guess
+        if g > 0.0:
+            lo, f_lo = guess, g
+            x = guess + width
+            if x < hi:
+                g = _arc(x, cos_t, a0, b)[0]
+                if g < 0.0:
+                    hi, f_hi = x, g
+                else:
+                    lo, f_lo = x, g
+        else:
+            hi, f_hi = guess, g
+            x = guess - width
+            if x > lo:
+                g = _arc(x, cos_t, a0, b)[0]
+                if g > 0.0:
+                    lo, f_lo = x, g
+                else:
+                    hi, f_hi = x, g
+    if np.isnan(f_lo):
+        f_lo = _arc(lo, cos_t, a0, b)[0]
+        if f_lo <= 0.0:
+            return lo
+    if np.isnan(f_hi):
+        f_hi = _arc(hi, cos_t, a0, b)[0]
+        if f_hi >= 0.0:
+            return hi
     side = 0
     for _ in range(_N_ROOT):
         x = _secant(lo, hi, f_lo, f_hi)
@@ -178,11 +220,12 @@ def _entry(th_t, a0, b, on_cap):
 
 
 @njit(cache=True, error_model="numpy")
-def _path(th_t, a0, b, on_cap):
+def _path(th_t, a0, b, on_cap, guess=math.nan, width=0.0):
     """The support path whose slide ends at ``θT``: ``(T, X, Y, θ1, t1, c, cx)`` with ``T`` its
-    duration and ``(X, Y)`` its displacement in the frame of ``d`` (``b >= 0``)."""
+    duration and ``(X, Y)`` its displacement in the frame of ``d`` (``b >= 0``); ``guess`` and
+    ``width`` of its entry angle as in :func:`_entry`."""
     cos_t = math.cos(th_t)
-    th1 = _entry(th_t, a0, b, on_cap)
+    th1 = _entry(th_t, a0, b, on_cap, guess, width)
     _g, k, cx, s1, t1, q = _arc(th1, cos_t, a0, b)
     r0 = cos_t - a0
     rho1 = max(cos_t - math.cos(th1), 0.0)
@@ -221,13 +264,23 @@ def _tau(alpha, vx, vy, dx, dy, wx, wy, r, out):
         return t3, sign * y2 - dp - ep * t3
     t_h = max(math.sqrt(max(1.0 - b * b, 0.0)) - a0, 0.0)
     phi_h = a0 * t_h + 0.5 * t_h * t_h + r - dd - e * t_h
-    if phi_h <= 0.0 and t_h < t2:
-        # Branch 2: the slide ends at θT in (0, θh]; φ rises from <= 0 to > 0 along θT -> 0.
-        lo, hi = 0.0, math.asin(min(b, 1.0))  # φ(lo) > 0 >= φ(hi)
+    hi = -1.0
+    if t_h < t2:
+        if phi_h <= 0.0:
+            hi, f_hi = math.asin(min(b, 1.0)), phi_h
+        elif a0 + t_h < e:
+            # φ > 0 at t_h and still falling: it may dip below zero on the slide, least where
+            # the terminal speed along d is e (cos θT = e).
+            th_min = math.acos(e)
+            t_min, x_min = _path(th_min, a0, b, on_cap)[:2]
+            if x_min + r - dd - e * t_min < 0.0:
+                hi, f_hi = th_min, x_min + r - dd - e * t_min
+    if hi >= 0.0:
+        # Branch 2: the slide ends at θT in (0, hi]; φ rises from < 0 to > 0 along θT -> 0.
+        lo = 0.0  # φ(lo) > 0 > φ(hi)
         f_lo = (1.0 - e) * (t2 - t3)
-        f_hi = phi_h
-        th = _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, r - dd, e, False)
-        tt, _xx, yy, th1, t1, c, cx = _path(th, a0, b, on_cap)
+        th, guess, width = _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, r - dd, e, False)
+        tt, _xx, yy, th1, t1, c, cx = _path(th, a0, b, on_cap, guess, width)
         out[0], out[3], out[4], out[5], out[6], out[7], out[8] = 2.0, th, th1, t1, c, cx, tt
         return tt, sign * yy - dp - ep * tt
     # Branch 1: full thrust along d; the larger root of T²/2 + (a0 - e) T + r - d·Δ.
@@ -274,8 +327,8 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
 
     The scan bounds ``τ`` in every direction in closed form (:func:`_upper`) and computes it
     exactly only where the bound beats the best so far, and next to the best.
-    ``scan`` (``(_N_SCAN, 3)``) receives the directions, ``τ`` (NaN where only bounded) and the
-    bounds."""
+    ``scan`` (``(_N_SCAN + 1, 4)``) receives the directions, ``τ`` (NaN where only bounded),
+    the bounds and the stationarity residuals, its last row the maximiser's."""
     step = 2.0 * math.pi / _N_SCAN
     base = math.atan2(dy, dx)
     for i in range(_N_SCAN):
@@ -297,18 +350,32 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
         if scan[i_next, 1] > best:
             best, i_best = scan[i_next, 1], i_next
             plan[:] = scratch
-    for i in ((i_best - 1) % _N_SCAN, (i_best + 1) % _N_SCAN):
-        if np.isnan(scan[i, 3]):
-            _scan_exact(i, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, scratch)
-    # dτ/dα has the sign of -F: bracket the maximum next to the best scan point.
+    # dτ/dα has the sign of -F: bracket the maximum next to the best scan point, on the side
+    # where τ grows (the other neighbour's bound is below the best if it is not computed).
+    i = (i_best + 1) % _N_SCAN if scan[i_best, 3] < 0.0 else (i_best - 1) % _N_SCAN
+    if np.isnan(scan[i, 3]):
+        _scan_exact(i, vx, vy, dx, dy, wx, wy, r, evader_speed, scan, scratch)
     if scan[i_best, 3] < 0.0:
         lo, hi, f_lo = base + i_best * step, base + (i_best + 1) * step, scan[i_best, 3]
         f_hi = scan[(i_best + 1) % _N_SCAN, 3]
     else:
         lo, hi, f_hi = base + (i_best - 1) * step, base + i_best * step, scan[i_best, 3]
         f_lo = scan[(i_best - 1) % _N_SCAN, 3]
+    best, al, f = _climb(lo, hi, f_lo, f_hi, best, plan[1], scan[i_best, 3], vx, vy, dx, dy, wx,
+                         wy, r, evader_speed, plan, scratch)  # fmt: skip
+    scan[_N_SCAN, 0], scan[_N_SCAN, 1], scan[_N_SCAN, 2], scan[_N_SCAN, 3] = al, best, best, f
+    return best
+
+
+@njit(cache=True, error_model="numpy")
+def _climb(lo, hi, f_lo, f_hi, best, al_best, f_best, vx, vy, dx, dy, wx, wy, r, evader_speed,
+           plan, scratch):  # fmt: skip
+    """The local maximum of ``τ`` in ``[lo, hi]`` (stationarity residuals ``f_lo < 0 < f_hi``;
+    ``dτ/dα`` has the sign of ``-F``) by Illinois on ``F``, with ``w = evader_speed · d`` where
+    ``evader_speed > 0``. ``best`` (at ``al_best``, residual ``f_best``, its plan in ``plan``)
+    is kept unless beaten. Returns ``(τ, α, F)`` of the best point."""
     if not (f_lo < 0.0 < f_hi):
-        return best
+        return best, al_best, f_best
     side = 0
     for _ in range(_N_ROOT):
         al = _secant(lo, hi, f_lo, f_hi)
@@ -316,14 +383,14 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
             wx, wy = evader_speed * math.cos(al), evader_speed * math.sin(al)
         t, f = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)
         if t > best:
-            best = t
+            best, al_best, f_best = t, al, f
             plan[:] = scratch
         if f == 0.0:
             break
         lo, hi, f_lo, f_hi, side = _narrow(lo, hi, f_lo, f_hi, side, al, f)
         if hi - lo <= 1e-13:
             break
-    return best
+    return best, al_best, f_best
 
 
 @njit(cache=True, error_model="numpy")
@@ -344,8 +411,9 @@ def _support(a0, b, on_cap, T):
     t2, x2 = _path(0.0, a0, b, on_cap)[:2]
     if T >= t2:
         return x2 + T - t2
-    th = _slide_root(0.0, math.asin(min(b, 1.0)), t2 - T, t_h - T, a0, b, on_cap, -T, 0.0, True)
-    return _path(th, a0, b, on_cap)[1]
+    th, guess, width = _slide_root(0.0, math.asin(min(b, 1.0)), t2 - T, t_h - T, a0, b, on_cap,
+                                   -T, 0.0, True)  # fmt: skip
+    return _path(th, a0, b, on_cap, guess, width)[1]
 
 
 @njit(cache=True, error_model="numpy")
@@ -371,9 +439,9 @@ def _first_root(a0, b, on_cap, dd, e, r):
     if disc > 0.0 and small <= t_h:
         return small
     phi_h = a0 * t_h + 0.5 * t_h * t_h + c0 - e * t_h
-    th = _slide_root(math.asin(min(b, 1.0)), th_min, phi_h, x_min + c0 - e * t_min,
-                     a0, b, on_cap, c0, e, False)  # fmt: skip
-    return _path(th, a0, b, on_cap)[0]
+    th, guess, width = _slide_root(math.asin(min(b, 1.0)), th_min, phi_h, x_min + c0 - e * t_min,
+                                   a0, b, on_cap, c0, e, False)  # fmt: skip
+    return _path(th, a0, b, on_cap, guess, width)[0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -384,60 +452,49 @@ def _gap_at(alpha, vx, vy, dx, dy, wx, wy, r, T):
 
 
 @njit(cache=True, error_model="numpy")
-def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, scan, starts, ends, plans):
+def _first_contact(vx, vy, dx, dy, wx, wy, r, floor, plan, scratch, scan, starts, grid):
     """The earliest capture ``T(w)`` of the line ``w`` and its plan.
 
     ``T(w) = max_d τ(d)`` wherever the maximiser separates the agents at the start
     (``d·Δ > r``): then no capture comes sooner. Elsewhere a fast pursuer can meet the line
     before ``max_d τ``, and then leave it (reachability at ``T`` does not last): the times
     ``T`` at which ``d`` still separates form the interval ``(a(d), τ(d))``, and ``T(w)`` is the
-    end of the chain of these intervals that starts at 0: over :data:`_N_SLOW` directions, then
-    checked against every direction (the least gap at the chain's end, refined by golden
-    section), each direction that still separates there extending the chain to its ``τ``
-    (which converges on the local maximum of ``τ`` that ends the chain)."""
+    end of the chain of these intervals that starts at 0: the scan's intervals, extended by
+    :func:`_creep` to the local maximum of ``τ`` that ends the chain, where the plan's point is
+    ``sqrt(r² + F²)`` from the evader (:func:`_contact`). Where the creep ends elsewhere, over
+    :data:`_N_SLOW` directions, each chain's end checked against every direction (the least gap,
+    refined by golden section) and a direction that still separates there starting the next.
+    Below ``floor`` the bound ``max_d τ`` is returned as it is."""
     best = _best(vx, vy, dx, dy, wx, wy, r, 0.0, plan, scratch, scan)
-    if math.cos(plan[1]) * dx + math.sin(plan[1]) * dy > r:
-        return best
-    # A certificate from the scan: its intervals chained from 0 up to max τ (the maximiser's
-    # own included) prove that no capture comes sooner.
-    scan[_N_SCAN, 0], scan[_N_SCAN, 1], scan[_N_SCAN, 2] = plan[1], best, best
-    level = 0.0
-    moved = True
-    while moved and level < best:
-        moved = False
-        for j in range(_N_SCAN + 1):
-            if scan[j, 2] <= level:
-                continue
-            a0, b, on_cap, dd, e = _frame(scan[j, 0], vx, vy, dx, dy, wx, wy)
-            if _first_root(a0, b, on_cap, dd, e, r) >= level:
-                continue
-            if np.isnan(scan[j, 1]):
-                scan[j, 1] = _tau(scan[j, 0], vx, vy, dx, dy, wx, wy, r, scratch)[0]
-            if scan[j, 1] > level:
-                level, moved = scan[j, 1], True
+    if best < floor or math.cos(plan[1]) * dx + math.sin(plan[1]) * dy > r:
+        return best  # below the floor it bounds the contact (no plan); above, it is the contact
+    # The scan's intervals (the maximiser's included) chained from 0: up to max τ they prove
+    # that no capture comes sooner; short of it the chain creeps on to the local maximum of τ
+    # that ends it, where the plan's point is within sqrt(r² + F²) of the evader (the contact).
+    m = _N_SCAN + 1
+    starts[:m] = np.nan
+    base = math.atan2(dy, dx)
+    level, al_end, f_end = _creep(0.0, base, 0.0, 2.0 * math.pi / _N_SCAN, vx, vy, dx, dy, wx, wy,
+                                  r, scratch, scan[:m], starts[:m], best)  # fmt: skip
     if level >= best:
         return best
+    if _contact(f_end, r, level):
+        _tau(al_end, vx, vy, dx, dy, wx, wy, r, plan)
+        return level
+    # Otherwise over :data:`_N_SLOW` directions, each chain's end checked against every
+    # direction.
     m = len(starts)
-    base = math.atan2(dy, dx)
     step = 2.0 * math.pi / m
     for j in range(m):
-        al = base + j * step
-        ends[j] = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)[0]
-        plans[j, :] = scratch
-        a0, b, on_cap, dd, e = _frame(al, vx, vy, dx, dy, wx, wy)
-        starts[j] = _first_root(a0, b, on_cap, dd, e, r)
-    level = 0.0
+        grid[j, 0], grid[j, 1], grid[j, 2], grid[j, 3] = base + j * step, np.nan, np.inf, np.nan
+    starts[:] = np.nan
+    level, al_end, f_end = 0.0, base, 0.0
     for _ in range(_N_ROUNDS):
-        # Extend the chain: every scanned interval that starts before the level and ends after.
-        moved = True
-        j_end = -1
-        while moved:
-            moved = False
-            for j in range(m):
-                if starts[j] < level < ends[j]:
-                    level, j_end, moved = ends[j], j, True
-        if j_end >= 0:  # the chain's end is a scanned interval's: its plan
-            plan[:] = plans[j_end]
+        level, al_end, f_end = _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r,
+                                      scratch, grid, starts, math.inf)  # fmt: skip
+        _tau(al_end, vx, vy, dx, dy, wx, wy, r, plan)
+        if _contact(f_end, r, level):
+            break  # the plan's point is within sqrt(r² + F²) of the evader at the level
         # Is the level in some interval between the scanned directions? The least gap over
         # all directions, from the scan refined by golden section next to its best.
         worst, j_worst = math.inf, 0
@@ -465,19 +522,97 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, plan, scratch, scan, starts, ends,
                 worst, al_worst = f, al
         if worst >= -1e-12 * (1.0 + level):
             break  # no direction separates the agents at the level: the first contact
-        t = _tau(al_worst, vx, vy, dx, dy, wx, wy, r, scratch)[0]
+        t, f = _tau(al_worst, vx, vy, dx, dy, wx, wy, r, scratch)
         if t <= level:
             break
-        level = t
-        plan[:] = scratch
+        level, al_end, f_end = t, al_worst, f
     return level
 
 
 @njit(cache=True, error_model="numpy")
-def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, plans):
+def _contact(f, r, level):
+    """Whether the end of a chain at ``level`` with stationarity residual ``f`` is the contact:
+    there the plan's point is ``sqrt(r² + f²)`` from the evader, within :data:`_CONTACT` of
+    ``r``."""
+    return f * f <= _CONTACT * (1.0 + level) * (math.sqrt(r * r + f * f) + r)
+
+
+@njit(cache=True, error_model="numpy")
+def _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch):
+    """The end of the chain of the scanned intervals that holds ``level`` (every interval that
+    starts before it and ends after extends it) and the scanned direction that ends it (-1
+    where none moved it). ``grid`` rows: the direction, its ``τ`` and residual ``F`` (NaN until
+    needed), a bound of ``τ``; ``starts`` the first roots (NaN until needed)."""
+    moved = True
+    j_end = -1
+    while moved:
+        moved = False
+        for j in range(len(starts)):
+            if grid[j, 2] <= level:
+                continue
+            if np.isnan(grid[j, 1]):
+                grid[j, 1], grid[j, 3] = _tau(grid[j, 0], vx, vy, dx, dy, wx, wy, r, scratch)
+            if grid[j, 1] <= level:
+                continue
+            if np.isnan(starts[j]):
+                a0, b, on_cap, dd, e = _frame(grid[j, 0], vx, vy, dx, dy, wx, wy)
+                starts[j] = _first_root(a0, b, on_cap, dd, e, r)
+            if starts[j] < level:
+                level, j_end, moved = grid[j, 1], j, True
+    return level, j_end
+
+
+@njit(cache=True, error_model="numpy")
+def _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r, scratch, grid, starts, ceil):
+    """Extend the chain at ``level`` (the ``τ`` of the direction ``al_end``, residual ``f_end``)
+    by the scanned intervals (:func:`_chain`), then by directions next to its end on the side
+    where ``τ`` grows (``dτ/dα`` has the sign of ``-F``), each a link (it separates the agents
+    from before the level to its ``τ``), the steps at most ``step`` and halved where a trial is
+    none; where ``τ`` falls again the local maximum between is refined (:func:`_climb`); it
+    stops at ``ceil``. Returns ``(level, α, F)`` of the chain's end, ``F = 0`` at the local
+    maximum of ``τ`` that ends it."""
+    level, j = _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
+    if j >= 0:
+        al_end, f_end = grid[j, 0], grid[j, 3]
+    trial = np.empty(_PLAN)
+    delta = step
+    for _ in range(_N_CREEP):
+        if abs(f_end) <= _STATIONARY * (1.0 + level) or delta <= 1e-13 or level >= ceil:
+            break
+        x = al_end + (delta if f_end < 0.0 else -delta)
+        t, f = _tau(x, vx, vy, dx, dy, wx, wy, r, scratch)
+        top = -1.0
+        if t > level:
+            top, al_top, f_top = t, x, f
+        elif (f > 0.0) == (f_end < 0.0):  # τ falls again between: its local maximum
+            if f_end < 0.0:
+                top, al_top, f_top = _climb(al_end, x, f_end, f, level, al_end, f_end, vx, vy,
+                                            dx, dy, wx, wy, r, 0.0, trial, scratch)  # fmt: skip
+            else:
+                top, al_top, f_top = _climb(x, al_end, f, f_end, level, al_end, f_end, vx, vy,
+                                            dx, dy, wx, wy, r, 0.0, trial, scratch)  # fmt: skip
+            if top <= level:
+                break  # the end is the local maximum
+        if top > level:
+            a0, b, on_cap, dd, e = _frame(al_top, vx, vy, dx, dy, wx, wy)
+            if _first_root(a0, b, on_cap, dd, e, r) < level:
+                level, al_end, f_end = top, al_top, f_top
+                delta = min(2.0 * delta, step)
+                level, j = _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
+                if j >= 0:
+                    al_end, f_end = grid[j, 0], grid[j, 3]
+                    delta = step
+                continue
+        delta *= 0.5
+    return level, al_end, f_end
+
+
+@njit(cache=True, error_model="numpy")
+def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, grid):
     """``V_sl``: ``max_d τ(d)`` with ``w = v̄E d`` where its maximiser separates the agents at
     the start; elsewhere the best of the first contacts over :data:`_N_HEADINGS` evader
-    headings, refined by golden section next to the best."""
+    headings, refined by golden section next to the best. A heading whose bound
+    ``max_d τ(d)`` is below the best so far (or the golden point kept) is not chained."""
     best = _best(vx, vy, dx, dy, 0.0, 0.0, r, e_speed, plan, scratch, scan)
     heading = plan[1]
     if math.cos(heading) * dx + math.sin(heading) * dy > r:
@@ -485,7 +620,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, plans)
     # The bound max_d τ(d) is the value if its own line is met no sooner.
     trial = np.empty(_PLAN)
     wx, wy = e_speed * math.cos(heading), e_speed * math.sin(heading)
-    value = _first_contact(vx, vy, dx, dy, wx, wy, r, trial, scratch, scan, starts, ends, plans)
+    value = _first_contact(vx, vy, dx, dy, wx, wy, r, -math.inf, trial, scratch, scan, starts, grid)
     if value >= best * (1.0 - 1e-12):
         return best, heading
     plan[:] = trial
@@ -494,7 +629,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, plans)
     for k in range(1, _N_HEADINGS):
         be = heading + k * step
         t = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
-                           trial, scratch, scan, starts, ends, plans)  # fmt: skip
+                           value, trial, scratch, scan, starts, grid)  # fmt: skip
         if t > value:
             value, center = t, be
             plan[:] = trial
@@ -503,8 +638,10 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, plans)
     x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
     f = np.empty(2)
     for i, be in enumerate((x1, x2)):
+        # The second below the first is dropped by the first comparison: its bound will do.
+        floor = f[0] if i == 1 else -math.inf
         f[i] = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
-                              trial, scratch, scan, starts, ends, plans)  # fmt: skip
+                              floor, trial, scratch, scan, starts, grid)  # fmt: skip
         if f[i] > value:
             value, center = f[i], be
             plan[:] = trial
@@ -518,8 +655,9 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, ends, plans)
             x2 = be = lo + g * (hi - lo)
             slot = 1
         wx, wy = e_speed * math.cos(be), e_speed * math.sin(be)
+        # A probe below the point kept is dropped by the next comparison: its bound will do.
         f[slot] = _first_contact(
-            vx, vy, dx, dy, wx, wy, r, trial, scratch, scan, starts, ends, plans
+            vx, vy, dx, dy, wx, wy, r, f[1 - slot], trial, scratch, scan, starts, grid
         )
         if f[slot] > value:
             value, center = f[slot], be
@@ -532,8 +670,7 @@ def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
     scratch = np.empty(_PLAN)
     scan = np.empty((_N_SCAN + 1, 4))
     starts = np.empty(_N_SLOW)
-    ends = np.empty(_N_SLOW)
-    buf = np.empty((_N_SLOW, _PLAN))
+    grid = np.empty((_N_SLOW, 4))
     for i in range(lo_row, hi_row):
         dx, dy = x[i, 4] - x[i, 0], x[i, 5] - x[i, 1]
         if math.hypot(dx, dy) <= r:
@@ -546,11 +683,11 @@ def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
         vx, vy = x[i, 2], x[i, 3]
         if evader_speed > 0.0:
             times[i], heading[i] = _value(
-                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, scan, starts, ends, buf
+                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, scan, starts, grid
             )
         else:
-            times[i] = _first_contact(vx, vy, dx, dy, w[i, 0], w[i, 1], r, plans[i], scratch,
-                                      scan, starts, ends, buf)  # fmt: skip
+            times[i] = _first_contact(vx, vy, dx, dy, w[i, 0], w[i, 1], r, -math.inf, plans[i],
+                                      scratch, scan, starts, grid)  # fmt: skip
             heading[i] = math.atan2(w[i, 1], w[i, 0])
 
 
@@ -619,12 +756,11 @@ def _scaled(x: FloatArray, params: GameParams) -> tuple[FloatArray, float, float
     """States in units ``āP = v̄P = 1`` (lengths ``v̄P²/āP``, times ``v̄P/āP``)."""
     a, v = params.pursuer_max_accel, params.pursuer_max_speed
     length = v * v / a
-    s = np.empty_like(x)
-    s[:, [0, 1, 4, 5]] = x[:, [0, 1, 4, 5]] / length
-    s[:, 2:4] = x[:, 2:4] / v
+    s = x / np.array([length, length, v, v, length, length])
     speed = np.hypot(s[:, 2], s[:, 3])
     over = speed > 1.0
-    s[over, 2:4] /= speed[over, None]  # rounding above the cap counts as on it
+    if over.any():
+        s[over, 2:4] /= speed[over, None]  # rounding above the cap counts as on it
     return s, length, v / a, v
 
 
@@ -638,13 +774,13 @@ def _run(x: FloatArray, w: FloatArray, params: GameParams, evader_speed: float, 
         _best_rows, n, s, np.ascontiguousarray(w / v), params.capture_radius / length,
         evader_speed / v, times, plans, heading,
     )  # fmt: skip
-    times *= unit_time
-    regime = plans[:, 0].astype(np.int64)
-    regime[regime == 0] = 1
     if single:
         return StraightLinePlan(
-            float(times[0]), float(heading[0]), float(plans[0, 1]), int(regime[0]), plans, params
-        )
+            float(times[0]) * unit_time, float(heading[0]), float(plans[0, 1]),
+            max(int(plans[0, 0]), 1), plans, params,
+        )  # fmt: skip
+    times *= unit_time
+    regime = np.maximum(plans[:, 0], 1.0).astype(np.int64)
     return StraightLinePlan(times, heading, plans[:, 1].copy(), regime, plans, params)
 
 
@@ -681,13 +817,12 @@ def intercept(
         w = np.broadcast_to(w, (len(x), 2))
     if w.shape != (len(x), 2):
         raise ValueError(f"evader_velocity must be (2,) or ({len(x)}, 2), got {w.shape}")
-    if not np.all(np.isfinite(w)):
-        raise ValueError("evader_velocity must be finite")
     speed = np.hypot(w[:, 0], w[:, 1])
-    if np.any(speed > params.evader_max_speed * (1.0 + 1e-9)):
-        raise ValueError(
-            f"evader_velocity above v̄E = {params.evader_max_speed}: max {speed.max():.6g}"
-        )
+    top = speed.max() if len(speed) else 0.0
+    if not np.isfinite(top) and not np.all(np.isfinite(w)):
+        raise ValueError("evader_velocity must be finite")
+    if top > params.evader_max_speed * (1.0 + 1e-9):
+        raise ValueError(f"evader_velocity above v̄E = {params.evader_max_speed}: max {top:.6g}")
     return _run(x, np.array(w, dtype=np.float64), params, 0.0, single)
 
 
