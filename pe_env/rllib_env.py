@@ -28,8 +28,8 @@ passes as ``EnvContext``):
 * ``shaping``: None, a potential ``Φ(state) -> float`` passed to the parallel env as
   ``reward_shaping``, or a ``"module:attr"`` string naming a factory ``(params) -> Φ``, imported
   and called once per game and process (a JSON-able config for remote runners;
-  :mod:`training.rllib` passes ``"training.common:nash_table_state_potential"`` for its
-  ``nash_table`` setting).
+  :mod:`training.rllib` passes ``"training.common:table_state_potential"`` for its default
+  ``line_table`` setting).
 """
 
 from __future__ import annotations

@@ -34,15 +34,22 @@ from pe_env.policy import Policy, as_state_batch, make_policy
 from pe_env.rollout import batch_rollout
 
 __all__ = [
+    "SHAPINGS",
+    "VALUE_SOURCES",
     "CheckpointError",
     "GameFeatures",
+    "NashValueTable",
     "PPOPolicy",
+    "ValueTable",
     "checkpoint_paths",
     "load_ppo",
     "make_opponent",
-    "nash_potential",
     "play_batch",
     "save_atomic",
+    "shaping_potential",
+    "table_potential",
+    "table_state_potential",
+    "value_potential",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -92,26 +99,48 @@ class GameFeatures(BaseFeaturesExtractor):
         )
 
 
-def nash_potential(params: GameParams) -> Callable[[FloatArray], FloatArray]:
-    """``Φ(s) = -V(s)``, the Nash value (point capture) as a shaping potential on ``(N, 6)`` states.
+VALUE_SOURCES = ("straight_line", "paper")
+"""What a value potential reads: the exact straight-line value of the environment's dynamics
+(:func:`baselines.straight_line.straight_line_value`) or the paper's (:func:`baselines.nash.value`,
+bang-coast pursuers)."""
+
+
+def _point_value(source: str, params: GameParams) -> Callable[[FloatArray], FloatArray]:
+    """``V`` at point capture of ``(N, 6)`` states, from ``source`` (:data:`VALUE_SOURCES`)."""
+    if source not in VALUE_SOURCES:
+        raise ValueError(f"a value source must be one of {VALUE_SOURCES}, got {source!r}")
+    point = params.replace(capture_radius=0.0)  # the fast solvers; any potential is exact
+    if source == "paper":
+        from baselines.nash import value
+
+        return lambda states: np.asarray(value(states, point), dtype=np.float64)
+    from baselines.straight_line import straight_line_value
+
+    return lambda states: np.asarray(straight_line_value(states, point).capture_time)
+
+
+def value_potential(
+    params: GameParams, source: str = "straight_line"
+) -> Callable[[FloatArray], FloatArray]:
+    """``Φ(s) = -V(s)``, a value of the game (point capture) as a shaping potential on ``(N, 6)``
+    states, solved at every call (:class:`ValueTable` is the fast tabulated one).
 
     Added as ``γ Φ(s') - Φ(s)`` to the pursuer's reward (and negated for the evader), it makes the
-    shaped return of optimal play about zero from every state and leaves the optimal policies of
-    the game unchanged (Ng, Harada and Russell, 1999). Scores never include it.
+    shaped return of optimal play against a committed evader about zero from every state and
+    leaves the optimal policies of the game unchanged (Ng, Harada and Russell, 1999). Scores
+    never include it. ``source``: :data:`VALUE_SOURCES`.
     """
-    from baselines.nash import value
-
-    point = params.replace(capture_radius=0.0)  # the fast solver; any potential is exact
+    solve = _point_value(source, params)
 
     def potential(states: FloatArray) -> FloatArray:
-        return -np.asarray(value(np.asarray(states).reshape(-1, 6), point), dtype=np.float64)
+        return -solve(np.asarray(states, dtype=np.float64).reshape(-1, 6))
 
     return potential
 
 
-class NashValueTable:
-    """``V`` of :func:`baselines.nash.value` (point capture) tabulated once, interpolated in
-    microseconds.
+class ValueTable:
+    """``V`` (point capture) tabulated once, interpolated in microseconds: by default the exact
+    straight-line value of the environment's dynamics, or the paper's (``source="paper"``).
 
     The game is invariant under rotations and reflections, so ``V`` depends on the distance
     ``r``, the pursuer's speed ``|vP|`` and the angle between ``vP`` and the line of sight only.
@@ -119,15 +148,18 @@ class NashValueTable:
     ``|vP|`` in ``[0, v̄P]``; the angle in ``[0, π]``) and interpolates it trilinearly; beyond
     ``r_max`` it extrapolates at the closing speed ``v̄P - v̄E``. As a shaping potential this is
     exactly potential-based (any ``Φ`` of the state is), and only the guidance is approximate.
+    Building the default grid takes about a second.
 
     Args:
         params: the game's bounds.
+        source: :data:`VALUE_SOURCES`.
         r_max, n_distance, n_speed, n_angle: the grid.
     """
 
     def __init__(
         self,
         params: GameParams,
+        source: str = "straight_line",
         r_max: float = 24.0,
         n_distance: int = 64,
         n_speed: int = 17,
@@ -135,9 +167,9 @@ class NashValueTable:
     ) -> None:
         from scipy.interpolate import RegularGridInterpolator
 
-        from baselines.nash import value
-
+        solve = _point_value(source, params)
         self.params = params
+        self.source = source
         self.r_max = float(r_max)
         self.distance = self.r_max * np.linspace(0.0, 1.0, n_distance) ** 2
         self.speed = np.linspace(0.0, params.pursuer_max_speed, n_speed)
@@ -147,10 +179,9 @@ class NashValueTable:
         states[:, 2] = (s * np.cos(a)).ravel()
         states[:, 3] = (s * np.sin(a)).ravel()
         states[:, 4] = r.ravel()  # the evader on the +x axis
-        # Point capture (the radius-aware solver is ~5x slower); a potential need not be the
-        # value of the game played, it only guides.
-        point = params.replace(capture_radius=0.0)
-        self.values = np.asarray(value(states, point)).reshape(r.shape)
+        # Point capture (the radius paths are slower); a potential need not be the value of the
+        # game played, it only guides.
+        self.values = solve(states).reshape(r.shape)
         self._interp = RegularGridInterpolator((self.distance, self.speed, self.angle), self.values)
 
     def __call__(self, states: npt.ArrayLike) -> FloatArray:
@@ -170,10 +201,31 @@ class NashValueTable:
         return out
 
 
-def nash_table_state_potential(params: GameParams) -> Callable[[FloatArray], float]:
-    """``Φ(s) = -V(s)`` of one (6,) state from a :class:`NashValueTable` (the parallel env's and
-    the RLlib adapter's ``reward_shaping``)."""
-    table = NashValueTable(params)
+class NashValueTable(ValueTable):
+    """:class:`ValueTable` of the paper's value (``source="paper"``)."""
+
+    def __init__(self, params: GameParams, **grid: Any) -> None:
+        super().__init__(params, "paper", **grid)
+
+
+def table_potential(
+    params: GameParams, source: str = "straight_line"
+) -> Callable[[FloatArray], FloatArray]:
+    """``Φ(s) = -V(s)`` on ``(N, 6)`` states from a :class:`ValueTable` (the default shaping)."""
+    table = ValueTable(params, source)
+
+    def potential(states: FloatArray) -> FloatArray:
+        return -table(states)
+
+    return potential
+
+
+def table_state_potential(
+    params: GameParams, source: str = "straight_line"
+) -> Callable[[FloatArray], float]:
+    """``Φ(s) = -V(s)`` of one (6,) state from a :class:`ValueTable` (the parallel env's and the
+    RLlib adapter's ``reward_shaping``)."""
+    table = ValueTable(params, source)
 
     def potential(state: FloatArray) -> float:
         return -float(table(state)[0])
@@ -181,14 +233,32 @@ def nash_table_state_potential(params: GameParams) -> Callable[[FloatArray], flo
     return potential
 
 
-def nash_table_potential(params: GameParams) -> Callable[[FloatArray], FloatArray]:
-    """``Φ(s) = -V(s)`` with ``V`` from a :class:`NashValueTable` (the fast default shaping)."""
-    table = NashValueTable(params)
+def paper_table_state_potential(params: GameParams) -> Callable[[FloatArray], float]:
+    """:func:`table_state_potential` of the paper's value."""
+    return table_state_potential(params, "paper")
 
-    def potential(states: FloatArray) -> FloatArray:
-        return -table(states)
 
-    return potential
+SHAPINGS: dict[str, tuple[str, str] | None] = {
+    "none": None,
+    "line_table": ("table", "straight_line"),
+    "line_value": ("value", "straight_line"),
+    "nash_table": ("table", "paper"),
+    "nash_value": ("value", "paper"),
+}
+"""The trainers' ``shaping`` settings: (tabulated or solved every call, value source).
+``line_*``: the exact straight-line value of the environment's dynamics (the default,
+``line_table``); ``nash_*``: the paper's value, bang-coast pursuers."""
+
+
+def shaping_potential(name: str, params: GameParams) -> Callable[[FloatArray], FloatArray] | None:
+    """The batched potential of a :data:`SHAPINGS` setting (None for ``"none"``)."""
+    if name not in SHAPINGS:
+        raise ValueError(f"shaping must be one of {tuple(SHAPINGS)}, got {name!r}")
+    how = SHAPINGS[name]
+    if how is None:
+        return None
+    kind, source = how
+    return (table_potential if kind == "table" else value_potential)(params, source)
 
 
 # ---- checkpoints ------------------------------------------------------------------------------

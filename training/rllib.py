@@ -52,8 +52,12 @@ ENTRIES = ("both", "pursuer", "evader")
 OTHER = {"pursuer": "evader", "evader": "pursuer"}
 METADATA = "pe_env.json"
 CHECKPOINT_PREFIX = "iter_"
-NASH_TABLE_POTENTIAL = "training.common:nash_table_state_potential"
-"""The adapter's ``shaping`` for the setting ``env.shaping: nash_table``."""
+TABLE_POTENTIALS = {
+    "line_table": "training.common:table_state_potential",
+    "nash_table": "training.common:paper_table_state_potential",
+}
+"""The adapter's ``shaping`` (a potential factory) for each setting ``env.shaping``: the exact
+straight-line value tabulated (``line_table``) or the paper's (``nash_table``)."""
 KNOWN_KEYS = {
     "opponent", "n_timesteps", "env", "model", "ppo", "env_runners", "learners", "checkpoint",
 }  # fmt: skip
@@ -106,8 +110,11 @@ def check_config(config: dict[str, Any]) -> None:
                 f"({', '.join(registered_opponents())}), got {opponent!r}"
             )
     shaping = (config.get("env") or {}).get("shaping", "none")
-    if shaping not in ("none", "nash_table", None):
-        raise SystemExit(f"setting env.shaping must be 'none' or 'nash_table', got {shaping!r}")
+    if shaping not in ("none", None, *TABLE_POTENTIALS):
+        raise SystemExit(
+            f"setting env.shaping must be 'none' or one of {tuple(TABLE_POTENTIALS)}, got "
+            f"{shaping!r}"
+        )
     try:
         make_env(nested_update(json.loads(json.dumps(config)), {"env.shaping": "none"})).close()
     except (TypeError, ValueError) as error:
@@ -120,8 +127,8 @@ def env_config(config: dict[str, Any]) -> dict[str, Any]:
     env["params"] = dict(env.get("params") or {})
     if env.get("shaping", "none") != "none":
         env["shaping_gamma"] = float(config["ppo"].get("gamma", 0.99))
-    if env.get("shaping") == "nash_table":
-        env["shaping"] = NASH_TABLE_POTENTIAL
+    if env.get("shaping") in TABLE_POTENTIALS:
+        env["shaping"] = TABLE_POTENTIALS[env["shaping"]]
     if len(config["roles"]) == 1:
         env["opponents"] = {OTHER[config["roles"][0]]: config["opponent"]}
     return env

@@ -42,25 +42,24 @@ from pe_env import core
 from pe_env.params import GameParams
 from pe_env.policy import Policy
 from training.common import (
+    SHAPINGS,
     CheckpointError,
     GameFeatures,
     PPOPolicy,
     checkpoint_paths,
     load_ppo,
     make_opponent,
-    nash_potential,
-    nash_table_potential,
     nested_update,
     parse_overrides,
     play_batch,
     policy_name,
     save_atomic,
+    shaping_potential,
 )
 
 HYPERPARAMS = Path(__file__).parent / "hyperparams" / "ppo.yml"
 ENV_IDS = {"pursuer": "pe_env/Pursuer-v1", "evader": "pe_env/Evader-v1"}
 OTHER = {"pursuer": "evader", "evader": "pursuer"}
-SHAPINGS = ("none", "nash_value", "nash_table")
 
 
 class LinearSchedule:
@@ -140,7 +139,7 @@ def load_config(
     if unknown:
         raise SystemExit(f"unknown hyperparameter(s) {sorted(unknown)}; known: {sorted(known)}")
     if config.get("shaping", "none") not in SHAPINGS:
-        raise SystemExit(f"shaping must be one of {SHAPINGS}, got {config['shaping']!r}")
+        raise SystemExit(f"shaping must be one of {tuple(SHAPINGS)}, got {config['shaping']!r}")
     check_config(config)
     return config
 
@@ -233,8 +232,7 @@ def build_vec_env(
         )
     shaping = config.get("shaping", "none")
     if shaping != "none":
-        potential = nash_potential if shaping == "nash_value" else nash_table_potential
-        kwargs["reward_shaping"] = potential(params)
+        kwargs["reward_shaping"] = shaping_potential(shaping, params)
         kwargs["shaping_gamma"] = float(config["ppo"].get("gamma", 0.99))
     if not isinstance(opponent, (str, list, tuple)):
         opp = opponent

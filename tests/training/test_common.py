@@ -93,10 +93,13 @@ def test_ppo_policy_matches_model_predict(tiny_run: Path) -> None:
     np.testing.assert_array_equal(ppo.act(states), expected.astype(np.float64))
 
 
-def test_value_table_is_exact_on_its_grid_and_invariant() -> None:
-    from training.common import NashValueTable
+@pytest.mark.parametrize("source", ["straight_line", "paper"])
+def test_value_table_is_exact_on_its_grid_and_invariant(source: str) -> None:
+    from baselines.straight_line import straight_line_value
+    from training.common import NashValueTable, ValueTable
 
-    table = NashValueTable(DEFAULT_GAME, r_max=12.0, n_distance=9, n_speed=5, n_angle=7)
+    grid = {"r_max": 12.0, "n_distance": 9, "n_speed": 5, "n_angle": 7}
+    table = ValueTable(DEFAULT_GAME, source, **grid)
     rng = np.random.default_rng(8)
     i, j, k = rng.integers(1, 9, 6), rng.integers(0, 5, 6), rng.integers(0, 7, 6)
     r, s, a = table.distance[i], table.speed[j], table.angle[k]
@@ -111,10 +114,31 @@ def test_value_table_is_exact_on_its_grid_and_invariant() -> None:
     states[:, 4:6] = offset + r[:, None] * np.stack([np.cos(turn), np.sin(turn)], axis=1)
     np.testing.assert_allclose(table(states), table.values[i, j, k], rtol=1e-9, atol=1e-9)
     point = DEFAULT_GAME.replace(capture_radius=0.0)  # the table holds the point-capture value
-    np.testing.assert_allclose(table(states), value(states, point), rtol=1e-6, atol=1e-6)
+    exact = straight_line_value(states, point).capture_time if source == "straight_line" else None
+    want = exact if exact is not None else value(states, point)
+    np.testing.assert_allclose(table(states), want, rtol=1e-6, atol=1e-6)
     far = np.array([[0.0, 0.0, 0.0, 0.0, 30.0, 0.0]])  # beyond r_max: the closing speed
     edge = np.array([[0.0, 0.0, 0.0, 0.0, 12.0, 0.0]])
     assert table(far)[0] == pytest.approx(table(edge)[0] + 18.0 / 1.5)
+    if source == "paper":
+        np.testing.assert_array_equal(NashValueTable(DEFAULT_GAME, **grid).values, table.values)
+    else:  # the exact value is never above the paper's (its pursuer may thrust on the cap)
+        paper = ValueTable(DEFAULT_GAME, "paper", **grid)
+        assert np.all(table.values <= paper.values + 1e-9)
+        assert np.any(table.values < paper.values - 1e-3)
+
+
+def test_a_shaping_setting_names_its_potential() -> None:
+    from training.common import SHAPINGS, shaping_potential
+
+    assert set(SHAPINGS) == {"none", "line_table", "line_value", "nash_table", "nash_value"}
+    assert shaping_potential("none", DEFAULT_GAME) is None
+    states = core.sample_initial_states(np.random.default_rng(3), DEFAULT_GAME, 5)
+    solved = shaping_potential("line_value", DEFAULT_GAME)(states)
+    tabled = shaping_potential("line_table", DEFAULT_GAME)(states)
+    np.testing.assert_allclose(tabled, solved, rtol=0.02)  # the table interpolates the value
+    with pytest.raises(ValueError, match="line_table"):
+        shaping_potential("exact", DEFAULT_GAME)
 
 
 def test_atomic_save_leaves_old_file_on_failure(tmp_path: Path, tiny_run: Path) -> None:

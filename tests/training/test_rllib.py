@@ -28,7 +28,7 @@ from pe_env.rllib_env import PursuitEvasionMultiAgentEnv, game_features  # noqa:
 from tests._common import ROOT  # noqa: E402
 from training import rllib as trainer  # noqa: E402
 from training.common import CheckpointError, make_opponent, play_batch, policy_name  # noqa: E402
-from training.rllib import NASH_TABLE_POTENTIAL  # noqa: E402
+from training.rllib import TABLE_POTENTIALS  # noqa: E402
 from training.rllib_policy import RLlibPolicy  # noqa: E402
 
 # A tiny run: short episodes, small batches, one epoch; every iteration checkpointed.
@@ -70,7 +70,7 @@ def both_run(ray_cluster, tmp_path_factory):
     "config",
     [
         {},
-        {"observation": "features", "shaping": NASH_TABLE_POTENTIAL, "dt": 0.05},
+        {"observation": "features", "shaping": TABLE_POTENTIALS["line_table"], "dt": 0.05},
         {"opponents": {"evader": "paper_replanned"}},
         {"opponents": {"pursuer": "pure_pursuit"}, "observation": "features"},
     ],
@@ -135,15 +135,15 @@ def test_adapter_equals_the_parallel_env_step_for_step():
 def test_adapter_features_shaping_and_opponents_are_the_parallel_envs():
     """``observation: features`` is game_features of the parallel env's observation; shaping is
     the parallel env's with the same potential; an opponent plays on the raw state."""
-    from training.common import NashValueTable
+    from training.common import ValueTable
 
     params = GameParams()
-    table = NashValueTable(params)
+    table = ValueTable(params)
     kwargs = {"dt": 0.05, "max_time": 5.0}
     env = PursuitEvasionMultiAgentEnv(
         kwargs,
         observation="features",
-        shaping=NASH_TABLE_POTENTIAL,
+        shaping=TABLE_POTENTIALS["line_table"],
         opponents={"evader": "paper_replanned"},
     )
     ref = parallel_env(reward_shaping=lambda s: -float(table(s)[0]), **kwargs)  # the same potential

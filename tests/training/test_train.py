@@ -209,14 +209,22 @@ def test_mixed_opponent_assigns_rows() -> None:
     np.testing.assert_allclose(actions[1::2], los1[1::2])
 
 
-def test_shaping_potential_is_minus_the_nash_value_table() -> None:
+def test_shaping_potential_is_minus_the_value_table() -> None:
+    from baselines.straight_line import straight_line_value
+
     config = train.load_config("pursuer", overrides={"n_envs": 4})
+    assert config["shaping"] == "line_table"  # the default: the exact straight-line value
     env = train.build_vec_env(config, "pursuer", "paper_open_loop", seed=0)
     env.reset()
     games = env.games
     point = games.params.replace(capture_radius=0.0)  # the table holds the point-capture value
-    np.testing.assert_allclose(games.potentials, -value(games.states, point), atol=0.02)
+    exact = straight_line_value(games.states, point).capture_time
+    np.testing.assert_allclose(games.potentials, -exact, atol=0.02)
     assert games.shaping_gamma == config["ppo"]["gamma"]  # as potential-based shaping needs
+    paper = train.load_config("pursuer", overrides={"n_envs": 4, "shaping": "nash_table"})
+    env = train.build_vec_env(paper, "pursuer", "paper_open_loop", seed=0)
+    env.reset()
+    np.testing.assert_allclose(env.games.potentials, -value(env.games.states, point), atol=0.02)
 
 
 def test_checkpoint_selection_rule() -> None:

@@ -6,10 +6,11 @@
 #                 checkpoint path (.zip), or a list of names (each env of the batch gets one, in turn)
 #   n_envs        games played at once (one batched pe_env SB3 VecEnv; one opponent call per step)
 #   n_timesteps   environment steps to train for (summed over the envs)
-#   shaping       potential-based shaping gamma*Phi(s') - Phi(s) with Phi = -V, the Nash value (point
-#                 capture): "nash_table" interpolates V from a table built at start (2 s; median
-#                 error 1 ms), "nash_value" calls the solver every step (about 10x slower training);
-#                 "none": the raw -dt reward. Scores never include shaping.
+#   shaping       potential-based shaping gamma*Phi(s') - Phi(s) with Phi = -V at point capture:
+#                 "line_table" interpolates the exact straight-line value from a table built at
+#                 start (about 1 s), "line_value" solves it every step (much slower training);
+#                 "nash_table" / "nash_value" the same with the paper's value (bang-coast
+#                 pursuers); "none": the raw -dt reward. Scores never include shaping.
 #   curriculum    capture radius annealed linearly from `start` to `end` over the first `fraction`
 #                 of training (null: the env's radius throughout)
 #   env_kwargs    pe_env role-env arguments for training (params: GameParams fields)
@@ -32,7 +33,7 @@ pe_env/Pursuer-v1:
   opponent: [paper_open_loop, pure_evasion, paper_open_loop]
   n_envs: 64
   n_timesteps: 2000000
-  shaping: nash_table
+  shaping: line_table
   curriculum: null   # the game's own radius throughout (a curriculum ending below 0.125 would
                      # train in a game without a finite feedback value)
   env_kwargs:
@@ -67,7 +68,7 @@ pe_env/Evader-v1:
   opponent: paper_replanned
   n_envs: 64
   n_timesteps: 2000000
-  shaping: nash_table
+  shaping: line_table
   curriculum: null
   env_kwargs:
     dt: 0.01

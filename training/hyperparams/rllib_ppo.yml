@@ -8,8 +8,9 @@
 #   env           pe_env.rllib_env.PursuitEvasionMultiAgentEnv arguments: the parallel env's (dt,
 #                 max_time, initial_distance, params as GameParams fields), `observation` ("raw":
 #                 (dx, dy, vPx, vPy); "features": the fixed scaling of the SB3 agents, 7 floats) and
-#                 `shaping` ("nash_table": potential-based shaping with the tabulated Nash value,
-#                 applied with gamma = ppo.gamma; "none"). Scores never include shaping.
+#                 `shaping` ("line_table": potential-based shaping with the tabulated exact
+#                 straight-line value, "nash_table" with the paper's, applied with gamma =
+#                 ppo.gamma; "none"). Scores never include shaping.
 #   model         RLlib's DefaultModelConfig fields (the PPO RLModule's MLP and Gaussian head)
 #   ppo           PPOConfig.training() arguments (lr, gamma, lambda_, clip_param, num_epochs,
 #                 minibatch_size, train_batch_size_per_learner, ...)
@@ -25,7 +26,7 @@ both:
     max_time: 20.0
     initial_distance: [1.0, 5.0]
     observation: features
-    shaping: nash_table
+    shaping: line_table
     params: {pursuer_max_accel: 1.0, pursuer_max_speed: 2.0, evader_max_speed: 0.5, capture_radius: 0.2}
   model: {fcnet_hiddens: [128, 128], fcnet_activation: tanh, vf_share_layers: false}
   ppo:
@@ -50,7 +51,7 @@ pursuer:
     max_time: 20.0
     initial_distance: [1.0, 5.0]
     observation: features
-    shaping: nash_table
+    shaping: line_table
     params: {pursuer_max_accel: 1.0, pursuer_max_speed: 2.0, evader_max_speed: 0.5, capture_radius: 0.2}
   model: {fcnet_hiddens: [128, 128], fcnet_activation: tanh, vf_share_layers: false}
   ppo:
@@ -74,7 +75,7 @@ evader:
     dt: 0.05
     max_time: 20.0
     observation: features
-    shaping: nash_table
+    shaping: line_table
     params: {pursuer_max_accel: 1.0, pursuer_max_speed: 2.0, evader_max_speed: 0.5, capture_radius: 0.2}
   model: {fcnet_hiddens: [128, 128], fcnet_activation: tanh, vf_share_layers: false}
   ppo:
