@@ -13,6 +13,13 @@ safeguarded Newton (Illinois regula falsi when a step leaves the bracket) to ful
 critical point where ``|f|`` is at rounding level of the terms counts as a double root, so a
 tangency that rounding would turn into a complex pair is kept. No root filter of the form
 ``t >= 2 v̄E/āP`` is used (the paper's Algorithm 1 has one; it drops the right root).
+
+The bracketed 1-D searches over a solver's own functions (Illinois, golden section) live beside
+those functions, one copy per solver: ``baselines.nash._searches`` (over the contact curve's
+functions, chosen by id) and ``baselines.straight_line``. A single copy here would take the
+function as an argument, and numba cannot cache a kernel that passes one ("Cannot cache
+compiled function ... as it uses dynamic globals"): every process would compile the solvers
+again.
 """
 
 from __future__ import annotations
