@@ -69,6 +69,8 @@ _N_SCAN = 16
 _N_SLOW = 64
 _N_HEADINGS = 24
 _N_GOLDEN = 44
+# Bisections on the fold's jump (to the golden steps' width: 2 · 0.618^44 ≈ 2^-29).
+_N_BISECT = 30
 # Golden steps of the least gap over directions (to 1e-5 rad: the gap is quadratic there).
 _N_GAP_GOLDEN = 24
 # Rounds of the chain and its check against every direction; trial steps of one round's creep.
@@ -385,8 +387,8 @@ def _climb(lo, hi, f_lo, f_hi, best, al_best, f_best, vx, vy, dx, dy, wx, wy, r,
         if t > best:
             best, al_best, f_best = t, al, f
             plan[:] = scratch
-        if f == 0.0:
-            break
+        if f == 0.0 or abs(f_best) <= _STATIONARY * (1.0 + best):
+            break  # the best point is the local maximum (as the creep's end)
         lo, hi, f_lo, f_hi, side = _narrow(lo, hi, f_lo, f_hi, side, al, f)
         if hi - lo <= 1e-13:
             break
@@ -452,7 +454,7 @@ def _gap_at(alpha, vx, vy, dx, dy, wx, wy, r, T):
 
 
 @njit(cache=True, error_model="numpy")
-def _first_contact(vx, vy, dx, dy, wx, wy, r, floor, plan, scratch, scan, starts, grid):
+def _first_contact(vx, vy, dx, dy, wx, wy, r, floor, plan, scratch, scan, starts, grid, links):
     """The earliest capture ``T(w)`` of the line ``w`` and its plan.
 
     ``T(w) = max_d τ(d)`` wherever the maximiser separates the agents at the start
@@ -464,7 +466,8 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, floor, plan, scratch, scan, starts
     ``sqrt(r² + F²)`` from the evader (:func:`_contact`). Where the creep ends elsewhere, over
     :data:`_N_SLOW` directions, each chain's end checked against every direction (the least gap,
     refined by golden section) and a direction that still separates there starting the next.
-    Below ``floor`` the bound ``max_d τ`` is returned as it is."""
+    Below ``floor`` the bound ``max_d τ`` is returned as it is. ``links``: the first creep's
+    links, kept from a nearby line and tried first (:func:`_creep`)."""
     best = _best(vx, vy, dx, dy, wx, wy, r, 0.0, plan, scratch, scan)
     if best < floor or math.cos(plan[1]) * dx + math.sin(plan[1]) * dy > r:
         return best  # below the floor it bounds the contact (no plan); above, it is the contact
@@ -475,7 +478,7 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, floor, plan, scratch, scan, starts
     starts[:m] = np.nan
     base = math.atan2(dy, dx)
     level, al_end, f_end = _creep(0.0, base, 0.0, 2.0 * math.pi / _N_SCAN, vx, vy, dx, dy, wx, wy,
-                                  r, scratch, scan[:m], starts[:m], best)  # fmt: skip
+                                  r, scratch, scan[:m], starts[:m], best, links)  # fmt: skip
     if level >= best:
         return best
     if _contact(f_end, r, level):
@@ -489,9 +492,10 @@ def _first_contact(vx, vy, dx, dy, wx, wy, r, floor, plan, scratch, scan, starts
         grid[j, 0], grid[j, 1], grid[j, 2], grid[j, 3] = base + j * step, np.nan, np.inf, np.nan
     starts[:] = np.nan
     level, al_end, f_end = 0.0, base, 0.0
+    off = np.full(1, -1.0)  # these chains are not kept
     for _ in range(_N_ROUNDS):
         level, al_end, f_end = _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r,
-                                      scratch, grid, starts, math.inf)  # fmt: skip
+                                      scratch, grid, starts, math.inf, off)  # fmt: skip
         _tau(al_end, vx, vy, dx, dy, wx, wy, r, plan)
         if _contact(f_end, r, level):
             break  # the plan's point is within sqrt(r² + F²) of the evader at the level
@@ -563,19 +567,48 @@ def _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch):
 
 
 @njit(cache=True, error_model="numpy")
-def _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r, scratch, grid, starts, ceil):
+def _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r, scratch, grid, starts, ceil,
+           links):  # fmt: skip
     """Extend the chain at ``level`` (the ``τ`` of the direction ``al_end``, residual ``f_end``)
     by the scanned intervals (:func:`_chain`), then by directions next to its end on the side
     where ``τ`` grows (``dτ/dα`` has the sign of ``-F``), each a link (it separates the agents
     from before the level to its ``τ``), the steps at most ``step`` and halved where a trial is
     none; where ``τ`` falls again the local maximum between is refined (:func:`_climb`); it
     stops at ``ceil``. Returns ``(level, α, F)`` of the chain's end, ``F = 0`` at the local
-    maximum of ``τ`` that ends it."""
+    maximum of ``τ`` that ends it.
+
+    ``links`` (``links[0]`` their number, then the directions; ``links[0] < 0``: not used)
+    holds the links of a chain of a nearby line, tried first (from the farthest that starts
+    before the level), the creep then starting with a short step; it receives this chain's."""
     level, j = _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
     if j >= 0:
         al_end, f_end = grid[j, 0], grid[j, 3]
     trial = np.empty(_PLAN)
     delta = step
+    n_old = int(links[0])
+    fresh = np.empty(len(links) if n_old >= 0 else 0)
+    n_new = 0
+    i = 0
+    while i < n_old and level < ceil:
+        found = -1
+        for m in range(n_old - 1, i - 1, -1):
+            a0, b, on_cap, dd, e = _frame(links[1 + m], vx, vy, dx, dy, wx, wy)
+            if _first_root(a0, b, on_cap, dd, e, r) < level:
+                found = m
+                break
+        if found < 0:
+            break
+        t, f = _tau(links[1 + found], vx, vy, dx, dy, wx, wy, r, scratch)
+        if t > level:
+            level, al_end, f_end = t, links[1 + found], f
+            fresh[1 + n_new] = al_end
+            n_new += 1
+            delta = 1e-3 * step  # the end is near the nearby chain's end
+        i = found + 1
+    if n_new > 0:
+        level, j = _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
+        if j >= 0:
+            al_end, f_end, delta = grid[j, 0], grid[j, 3], step
     for _ in range(_N_CREEP):
         if abs(f_end) <= _STATIONARY * (1.0 + level) or delta <= 1e-13 or level >= ceil:
             break
@@ -597,6 +630,9 @@ def _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r, scratch, grid,
             a0, b, on_cap, dd, e = _frame(al_top, vx, vy, dx, dy, wx, wy)
             if _first_root(a0, b, on_cap, dd, e, r) < level:
                 level, al_end, f_end = top, al_top, f_top
+                if 1 + n_new < len(fresh):
+                    fresh[1 + n_new] = al_end
+                    n_new += 1
                 delta = min(2.0 * delta, step)
                 level, j = _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
                 if j >= 0:
@@ -604,15 +640,22 @@ def _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r, scratch, grid,
                     delta = step
                 continue
         delta *= 0.5
+    if n_new > 0:
+        links[1 : 1 + n_new] = fresh[1 : 1 + n_new]
+        links[0] = n_new
     return level, al_end, f_end
 
 
 @njit(cache=True, error_model="numpy")
-def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, grid):
+def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, grid, links):
     """``V_sl``: ``max_d τ(d)`` with ``w = v̄E d`` where its maximiser separates the agents at
     the start; elsewhere the best of the first contacts over :data:`_N_HEADINGS` evader
-    headings, refined by golden section next to the best. A heading whose bound
-    ``max_d τ(d)`` is below the best so far (or the golden point kept) is not chained."""
+    headings, then the fold next to the best: the heading at which the line, met late (at its
+    bound ``max_d τ(d)``, rising towards the bound's maximiser), is first met in a flyby, by
+    :data:`_N_BISECT` bisections on that jump. Where the first contacts do not take that shape
+    there (a late heading below the kept one, an early one above it), golden section next to
+    the best instead. A heading whose bound is below the best so far (or the heading kept) is
+    not chained."""
     best = _best(vx, vy, dx, dy, 0.0, 0.0, r, e_speed, plan, scratch, scan)
     heading = plan[1]
     if math.cos(heading) * dx + math.sin(heading) * dy > r:
@@ -620,28 +663,60 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, grid):
     # The bound max_d τ(d) is the value if its own line is met no sooner.
     trial = np.empty(_PLAN)
     wx, wy = e_speed * math.cos(heading), e_speed * math.sin(heading)
-    value = _first_contact(vx, vy, dx, dy, wx, wy, r, -math.inf, trial, scratch, scan, starts, grid)
+    links[0] = -1.0  # chains of headings far apart are not kept
+    value = _first_contact(vx, vy, dx, dy, wx, wy, r, -math.inf, trial, scratch, scan, starts, grid,
+                           links)  # fmt: skip
     if value >= best * (1.0 - 1e-12):
         return best, heading
     plan[:] = trial
     step = 2.0 * math.pi / _N_HEADINGS
     center = heading
+    bound = scan[_N_SCAN, 1]  # the line's max_d τ(d), left there by _first_contact
     for k in range(1, _N_HEADINGS):
         be = heading + k * step
         t = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
-                           value, trial, scratch, scan, starts, grid)  # fmt: skip
+                           value, trial, scratch, scan, starts, grid, links)  # fmt: skip
         if t > value:
-            value, center = t, be
+            value, center, bound = t, be, scan[_N_SCAN, 1]
             plan[:] = trial
+    # Bisection on the jump between the best heading, met late, and its neighbour towards the
+    # bound's maximiser: a heading met at its bound, no sooner than the one kept, is the new
+    # late end; one met sooner than its bound, and no later than the kept one, the early end.
+    mid = center
+    if value >= bound * (1.0 - 1e-12):
+        lo = center
+        towards = (heading - center + math.pi) % (2.0 * math.pi) - math.pi
+        hi = center + (step if towards > 0.0 else -step)
+        shaped = True
+        links[0] = 0.0  # each heading's chain is tried first on the next
+        for _ in range(_N_BISECT):
+            be = 0.5 * (lo + hi)
+            t = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
+                               value, trial, scratch, scan, starts, grid, links)  # fmt: skip
+            if t >= scan[_N_SCAN, 1] * (1.0 - 1e-12):  # met at its bound
+                if t < value:
+                    shaped = False
+                    break
+                lo, value, center = be, t, be
+                plan[:] = trial
+            elif t > value:
+                shaped = False
+                break
+            else:
+                hi = be
+        if shaped:
+            return value, center
+    # Golden section about the best heading of the scan.
+    links[0] = -1.0
     g = 0.5 * (math.sqrt(5.0) - 1.0)
-    lo, hi = center - step, center + step
+    lo, hi = mid - step, mid + step
     x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
     f = np.empty(2)
     for i, be in enumerate((x1, x2)):
         # The second below the first is dropped by the first comparison: its bound will do.
         floor = f[0] if i == 1 else -math.inf
         f[i] = _first_contact(vx, vy, dx, dy, e_speed * math.cos(be), e_speed * math.sin(be), r,
-                              floor, trial, scratch, scan, starts, grid)  # fmt: skip
+                              floor, trial, scratch, scan, starts, grid, links)  # fmt: skip
         if f[i] > value:
             value, center = f[i], be
             plan[:] = trial
@@ -657,7 +732,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, grid):
         wx, wy = e_speed * math.cos(be), e_speed * math.sin(be)
         # A probe below the point kept is dropped by the next comparison: its bound will do.
         f[slot] = _first_contact(
-            vx, vy, dx, dy, wx, wy, r, f[1 - slot], trial, scratch, scan, starts, grid
+            vx, vy, dx, dy, wx, wy, r, f[1 - slot], trial, scratch, scan, starts, grid, links
         )
         if f[slot] > value:
             value, center = f[slot], be
@@ -671,6 +746,7 @@ def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
     scan = np.empty((_N_SCAN + 1, 4))
     starts = np.empty(_N_SLOW)
     grid = np.empty((_N_SLOW, 4))
+    links = np.full(_N_CREEP + 1, -1.0)
     for i in range(lo_row, hi_row):
         dx, dy = x[i, 4] - x[i, 0], x[i, 5] - x[i, 1]
         if math.hypot(dx, dy) <= r:
@@ -683,11 +759,11 @@ def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
         vx, vy = x[i, 2], x[i, 3]
         if evader_speed > 0.0:
             times[i], heading[i] = _value(
-                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, scan, starts, grid
+                vx, vy, dx, dy, evader_speed, r, plans[i], scratch, scan, starts, grid, links
             )
         else:
             times[i] = _first_contact(vx, vy, dx, dy, w[i, 0], w[i, 1], r, -math.inf, plans[i],
-                                      scratch, scan, starts, grid)  # fmt: skip
+                                      scratch, scan, starts, grid, links)  # fmt: skip
             heading[i] = math.atan2(w[i, 1], w[i, 0])
 
 
