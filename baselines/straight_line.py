@@ -578,8 +578,8 @@ def _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r, scratch, grid,
     maximum of ``τ`` that ends it.
 
     ``links`` (``links[0]`` their number, then the directions; ``links[0] < 0``: not used)
-    holds the links of a chain of a nearby line, tried first (from the farthest that starts
-    before the level), the creep then starting with a short step; it receives this chain's."""
+    holds the links of a chain of a nearby line, tried first (the last of those in a row that
+    start before the level), the creep then starting with a short step; it receives this chain's."""
     level, j = _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
     if j >= 0:
         al_end, f_end = grid[j, 0], grid[j, 3]
@@ -591,11 +591,11 @@ def _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r, scratch, grid,
     i = 0
     while i < n_old and level < ceil:
         found = -1
-        for m in range(n_old - 1, i - 1, -1):
+        for m in range(i, n_old):  # the last of those in a row that start before the level
             a0, b, on_cap, dd, e = _frame(links[1 + m], vx, vy, dx, dy, wx, wy)
-            if _first_root(a0, b, on_cap, dd, e, r) < level:
-                found = m
+            if _first_root(a0, b, on_cap, dd, e, r) >= level:
                 break
+            found = m
         if found < 0:
             break
         t, f = _tau(links[1 + found], vx, vy, dx, dy, wx, wy, r, scratch)
