@@ -94,6 +94,12 @@ class StraightLineEvader:
         return f"{type(self).__name__}({self.params})"
 
 
+def _rows_replaced(old: FloatArray, rows: npt.NDArray[np.bool_], new: FloatArray) -> FloatArray:
+    out = np.array(old, copy=True)
+    out[rows] = new
+    return out
+
+
 class _PlannedAtReset:
     """The straight-line game's solution computed at ``reset`` (per row with ``mask``) and
     followed; ``act`` before ``reset`` plans from the first states it sees."""
@@ -108,18 +114,20 @@ class _PlannedAtReset:
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
         batch, _ = as_state_batch(states)
-        plan = straight_line_value(batch, self.params)
         if mask is None or self._plan is None or len(self._plan.plan) != len(batch):
-            self._plan = plan
+            self._plan = straight_line_value(batch, self.params)
             self._steps = np.zeros(len(batch), dtype=np.int64)
             return
         assert self._steps is not None
         rows = np.asarray(mask, dtype=bool).reshape(-1)
+        if not rows.any():
+            return
+        new = straight_line_value(batch[rows], self.params)  # only the rows that start again
         old = self._plan
         self._plan = dataclasses.replace(
             old,
-            plan=np.where(rows[:, None], plan.plan, old.plan),
-            evader_heading=np.where(rows, plan.evader_heading, old.evader_heading),
+            plan=_rows_replaced(old.plan, rows, new.plan),
+            evader_heading=_rows_replaced(old.evader_heading, rows, new.evader_heading),
         )
         self._steps[rows] = 0
 

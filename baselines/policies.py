@@ -202,15 +202,17 @@ class _OpenLoop(_Stateless):
 
     def reset(self, states: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
         batch, _ = as_state_batch(states)
-        sol = solve(batch, self.plan_params)
-        heading = np.atleast_1d(
-            sol.pursuer_heading if self.role == "pursuer" else sol.evader_heading
-        )
         if mask is None or self._heading is None or len(self._heading) != len(batch):
-            self._heading = heading.copy()
-        else:
+            self._heading = self._headings(batch)
+        else:  # plan only the rows that start again
             rows = np.asarray(mask, dtype=bool).reshape(-1)
-            self._heading[rows] = heading[rows]
+            if rows.any():
+                self._heading[rows] = self._headings(batch[rows])
+
+    def _headings(self, batch: FloatArray) -> FloatArray:
+        sol = solve(batch, self.plan_params)
+        heading = sol.pursuer_heading if self.role == "pursuer" else sol.evader_heading
+        return np.array(heading, dtype=np.float64).reshape(len(batch))
 
     def _plan_for(self, batch: FloatArray) -> FloatArray:
         if self._heading is None or len(self._heading) != len(batch):

@@ -40,7 +40,7 @@ import numpy.typing as npt
 from baselines.exploit import RANDOM_PARAMS, ScheduledEvader, random_states
 from baselines.guarantee import evasion_margin, side_step_radius
 from baselines.nash import solve
-from baselines.policies import NashEvader, NashEvaderOpenLoop, SideStepEvader
+from baselines.policies import NashEvader, NashEvaderOpenLoop, SideStepEvader, heading_vector
 from baselines.straight_line import intercept, straight_line_value
 from pe_env.params import SCENARIOS, GameParams
 from pe_env.policy import Policy, RandomPolicy, make_policy
@@ -212,7 +212,7 @@ def line_capture_ratios(
     capture: ``(16, N)``."""
     batch = np.atleast_2d(np.asarray(states, dtype=np.float64))
     heading = straight_headings(batch)
-    w = params.evader_max_speed * np.stack([np.cos(heading), np.sin(heading)], axis=1)
+    w = params.evader_max_speed * heading_vector(heading)
     tiled = np.tile(batch, (_STRAIGHT_HEADINGS, 1))
     exact = np.atleast_1d(intercept(tiled, w, params).capture_time)
     times = suite_capture_times(pursuer, batch, params, dt, max_time, ("straight lines",))

@@ -334,12 +334,15 @@ def observation(game: GameState, low: Any, high: Any) -> Any:
     return core.observe_clipped(game.state, low, high)
 
 
+def _info(time: float, capture_time: float) -> dict[str, Any]:
+    seen = capture_time == capture_time  # not NaN
+    return {"time": time, "captured": seen, "capture_time": capture_time if seen else None}
+
+
 def info(game: GameState) -> dict[str, Any]:
     """One game's info: ``time`` (float), ``captured`` (bool) and ``capture_time`` (the float
     once captured, else None)."""
-    capture_time = game.capture_time
-    seen = capture_time == capture_time  # not NaN
-    return {"time": game.time, "captured": seen, "capture_time": capture_time if seen else None}
+    return _info(game.time, game.capture_time)
 
 
 def infos(game: GameState, rows: npt.ArrayLike | None = None) -> list[dict[str, Any]]:
@@ -347,10 +350,7 @@ def infos(game: GameState, rows: npt.ArrayLike | None = None) -> list[dict[str, 
     index = slice(None) if rows is None else rows
     time = game.time[index].tolist()
     capture_time = game.capture_time[index].tolist()
-    return [
-        {"time": t, "captured": c == c, "capture_time": c if c == c else None}
-        for t, c in zip(time, capture_time, strict=True)
-    ]
+    return [_info(t, c) for t, c in zip(time, capture_time, strict=True)]
 
 
 def batch_info(game: GameState) -> dict[str, Any]:
@@ -429,8 +429,9 @@ class PursuitEvasionFunctional(FuncEnv):
     def observation(
         self, state: GameState, rng: Any = None, params: EpisodeSpec | None = None
     ) -> npt.NDArray[np.float32]:
-        space = self.observation_space if params is None else params.observation_space()
-        return observation(state, space.low, space.high)
+        spec = self._spec(params)
+        low, high = core.observation_bounds(spec.params, spec.max_distance)
+        return observation(state, low, high)
 
     def reward(
         self,

@@ -184,7 +184,6 @@ class PursuitEvasionParallelEnv(game.SpecFields, ParallelEnv):
             shaping_gamma=shaping_gamma,
         )
         self.spec = spec
-        self._base_params = spec.params
         self.params = spec.params  # the episode's bounds (a scenario option may change them)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.dt))}
@@ -241,18 +240,18 @@ class PursuitEvasionParallelEnv(game.SpecFields, ParallelEnv):
         options = core.check_options(options, RESET_OPTIONS)
         if seed is not None:
             self._np_random, _ = seeding.np_random(seed)
-        params = self._base_params
+        params = self.spec.params
         state: npt.ArrayLike | None = None
         if self.scenario is not None:
             state = self.scenario.initial_state
         if options.get("scenario") is not None:
             scenario = game.scenario_named(options["scenario"])
-            params = scenario.params.replace(capture_radius=self._base_params.capture_radius)
-            if params.pursuer_max_speed > self._base_params.pursuer_max_speed:
+            params = scenario.params.replace(capture_radius=self.spec.params.capture_radius)
+            if params.pursuer_max_speed > self.spec.params.pursuer_max_speed:
                 raise ValueError(
                     f"scenario {scenario.name!r} has pursuer_max_speed "
                     f"{params.pursuer_max_speed:g}, beyond this env's observation bound "
-                    f"({self._base_params.pursuer_max_speed:g}): build the env with "
+                    f"({self.spec.params.pursuer_max_speed:g}): build the env with "
                     f"scenario={scenario.name!r} (or params with that speed)"
                 )
             state = scenario.initial_state

@@ -40,6 +40,7 @@ __all__ = [
     "StraightPolicy",
     "as_state_batch",
     "check_game_states",
+    "import_attribute",
     "make_policy",
     "opponent_aliases",
     "register_opponent",
@@ -281,6 +282,11 @@ def _load_plugins() -> None:
             )
 
 
+def _check_name(name: object, what: str) -> None:
+    if not isinstance(name, str) or not name or ":" in name:
+        raise ValueError(f"{what} must be a non-empty string without ':', got {name!r}")
+
+
 def _check_factory(factory: Factory | str | None, what: str) -> None:
     if factory is None or callable(factory):
         return
@@ -311,8 +317,7 @@ def register_opponent(
 def _register(
     name: str, pursuer_factory: Factory | str | None, evader_factory: Factory | str | None
 ) -> None:
-    if not isinstance(name, str) or not name or ":" in name:
-        raise ValueError(f"an opponent name must be a non-empty string without ':', got {name!r}")
+    _check_name(name, "an opponent name")
     factories = {"pursuer": pursuer_factory, "evader": evader_factory}
     for role, factory in factories.items():
         _check_factory(factory, f"the {role} factory of opponent {name!r}")
@@ -339,8 +344,7 @@ def register_opponent_alias(alias: str, name: str) -> None:
     """Make ``alias`` (an opponent's old name) play ``name``, with a ``DeprecationWarning`` at
     each use: how a renamed opponent stays usable for one release."""
     _load_plugins()
-    if not isinstance(alias, str) or not alias or ":" in alias:
-        raise ValueError(f"an opponent alias must be a non-empty string without ':', got {alias!r}")
+    _check_name(alias, "an opponent alias")
     _ALIASES[alias] = name
 
 
@@ -363,7 +367,9 @@ def registered_opponent_schemes() -> list[str]:
     return sorted(_SCHEMES)
 
 
-def _import(what: str, factory: str) -> Factory:
+def import_attribute(what: str, factory: str) -> Any:
+    """The object a ``"module:attr"`` string names, imported now; ``ImportError`` naming
+    ``what`` if the module or the attribute is missing."""
     module_name, attr = factory.split(":")
     try:
         module = importlib.import_module(module_name)
@@ -381,7 +387,7 @@ def _import(what: str, factory: str) -> Factory:
 def _resolve(name: str, role: Role, factory: Factory | str) -> Factory:
     if callable(factory):
         return factory
-    resolved = _import(f"opponent {name!r} ({role})", factory)
+    resolved = import_attribute(f"opponent {name!r} ({role})", factory)
     _REGISTRY[name][role] = resolved
     return resolved
 
@@ -438,10 +444,8 @@ def make_policy(
             )
         make = _SCHEMES[scheme]
         if not callable(make):
-            make = _SCHEMES[scheme] = _import(f"opponent scheme {scheme!r}", make)
-        if "dt" in kwargs and not _accepts(make, "dt"):
-            kwargs = {key: value for key, value in kwargs.items() if key != "dt"}
-        return make(argument, role, params, **kwargs)
+            make = _SCHEMES[scheme] = import_attribute(f"opponent scheme {scheme!r}", make)
+        return make(argument, role, params, **_offered(make, kwargs))
     if name_or_policy not in _REGISTRY:
         known = [*_REGISTRY, *_ALIASES]
         close = difflib.get_close_matches(name_or_policy, known, n=1, cutoff=0.7)
@@ -459,9 +463,14 @@ def make_policy(
             f"opponent {name_or_policy!r} has no {role} policy (it is {' and '.join(other)} only)"
         )
     resolved = _resolve(name_or_policy, role, factory)
-    if "dt" in kwargs and not _accepts(resolved, "dt"):
-        kwargs = {key: value for key, value in kwargs.items() if key != "dt"}
-    return resolved(params, **kwargs)
+    return resolved(params, **_offered(resolved, kwargs))
+
+
+def _offered(factory: Factory, kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``kwargs`` without ``dt`` where ``factory`` takes none (``dt`` is only an offer)."""
+    if "dt" in kwargs and not _accepts(factory, "dt"):
+        return {key: value for key, value in kwargs.items() if key != "dt"}
+    return kwargs
 
 
 def _accepts(factory: Factory, keyword: str) -> bool:

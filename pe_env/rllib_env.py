@@ -35,7 +35,6 @@ passes as ``EnvContext``):
 from __future__ import annotations
 
 import functools
-import importlib
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -48,7 +47,7 @@ from ray.rllib.env.multi_agent_env import MultiAgentEnv
 from pe_env import core
 from pe_env.parallel_env import PursuitEvasionParallelEnv
 from pe_env.params import GameParams
-from pe_env.policy import make_policy
+from pe_env.policy import import_attribute, make_policy
 
 __all__ = [
     "FEATURE_SIZE",
@@ -118,10 +117,9 @@ def feature_space(raw: gym.spaces.Box) -> gym.spaces.Box:
 def _named_potential(spec: str, params: GameParams) -> Any:
     """A ``"module:attr"`` potential factory's potential, one per game and process (a runner's
     envs share it)."""
-    module_name, _, attr = spec.partition(":")
     try:
-        factory = getattr(importlib.import_module(module_name), attr)
-    except (ImportError, AttributeError) as error:
+        factory = import_attribute(f"shaping {spec!r}", spec)
+    except ImportError as error:
         raise ValueError(
             f"shaping {spec!r} names no importable potential factory: {error}"
         ) from error

@@ -225,10 +225,10 @@ def table_state_potential(
 ) -> Callable[[FloatArray], float]:
     """``Φ(s) = -V(s)`` of one (6,) state from a :class:`ValueTable` (the parallel env's and the
     RLlib adapter's ``reward_shaping``)."""
-    table = ValueTable(params, source)
+    batched = table_potential(params, source)
 
     def potential(state: FloatArray) -> float:
-        return -float(table(state)[0])
+        return float(batched(state)[0])
 
     return potential
 
