@@ -8,7 +8,6 @@ so a PPO policy sees in evaluation and as an opponent exactly what it saw as a l
 
 from __future__ import annotations
 
-import io
 import os
 import re
 import zipfile
@@ -501,15 +500,3 @@ def nested_update(config: dict[str, Any], overrides: Mapping[str, Any]) -> dict[
                 raise ValueError(f"cannot set {key!r}: {part!r} is not a mapping")
         node[parts[-1]] = value
     return config
-
-
-def file_sha(path: str | os.PathLike[str]) -> str:
-    import hashlib
-
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
-
-
-def buffer_size(model: Any) -> int:
-    buffer = io.BytesIO()
-    model.save(buffer)
-    return buffer.tell()

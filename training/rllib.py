@@ -45,11 +45,11 @@ import yaml
 
 from pe_env import core
 from pe_env.policy import registered_opponents
+from pe_env.role_env import OTHER_ROLE
 from training.common import CheckpointError, nested_update, parse_overrides
 
 HYPERPARAMS = Path(__file__).parent / "hyperparams" / "rllib_ppo.yml"
 ENTRIES = ("both", "pursuer", "evader")
-OTHER = {"pursuer": "evader", "evader": "pursuer"}
 METADATA = "pe_env.json"
 CHECKPOINT_PREFIX = "iter_"
 TABLE_POTENTIALS = {
@@ -106,7 +106,7 @@ def check_config(config: dict[str, Any]) -> None:
         opponent = config.get("opponent")
         if opponent not in registered_opponents():
             raise SystemExit(
-                f"setting opponent must be a registered opponent for the {OTHER[roles[0]]} "
+                f"setting opponent must be a registered opponent for the {OTHER_ROLE[roles[0]]} "
                 f"({', '.join(registered_opponents())}), got {opponent!r}"
             )
     shaping = (config.get("env") or {}).get("shaping", "none")
@@ -130,7 +130,7 @@ def env_config(config: dict[str, Any]) -> dict[str, Any]:
     if env.get("shaping") in TABLE_POTENTIALS:
         env["shaping"] = TABLE_POTENTIALS[env["shaping"]]
     if len(config["roles"]) == 1:
-        env["opponents"] = {OTHER[config["roles"][0]]: config["opponent"]}
+        env["opponents"] = {OTHER_ROLE[config["roles"][0]]: config["opponent"]}
     return env
 
 

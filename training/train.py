@@ -41,6 +41,7 @@ import yaml
 from pe_env import core
 from pe_env.params import GameParams
 from pe_env.policy import Policy
+from pe_env.role_env import OTHER_ROLE
 from training.common import (
     SHAPINGS,
     CheckpointError,
@@ -59,7 +60,6 @@ from training.common import (
 
 HYPERPARAMS = Path(__file__).parent / "hyperparams" / "ppo.yml"
 ENV_IDS = {"pursuer": "pe_env/Pursuer-v1", "evader": "pe_env/Evader-v1"}
-OTHER = {"pursuer": "evader", "evader": "pursuer"}
 
 
 class LinearSchedule:
@@ -207,9 +207,9 @@ def radius_at(config: dict[str, Any], progress: float) -> float | None:
 
 def build_opponent(spec: Any, role: str, params: GameParams, dt: float) -> Policy:
     if isinstance(spec, (list, tuple)):
-        policies = [make_opponent(s, OTHER[role], params, dt) for s in spec]
+        policies = [make_opponent(s, OTHER_ROLE[role], params, dt) for s in spec]
         return MixedPolicy(policies, [policy_name(s) for s in spec])
-    return make_opponent(spec, OTHER[role], params, dt)
+    return make_opponent(spec, OTHER_ROLE[role], params, dt)
 
 
 def build_vec_env(
@@ -718,9 +718,11 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
             models[role] = load_ppo(init)
     for k in range(args.rounds):
         for role in ("pursuer", "evader"):
-            other = models[OTHER[role]]
+            other = models[OTHER_ROLE[role]]
             frozen = (
-                None if other is None else PPOPolicy(other, OTHER[role], name=f"ppo_{OTHER[role]}")
+                None
+                if other is None
+                else PPOPolicy(other, OTHER_ROLE[role], name=f"ppo_{OTHER_ROLE[role]}")
             )
             opponent = self_play_opponents(frozen, configs[role])
             label = _describe(opponent, configs[role])
