@@ -294,18 +294,16 @@ class PursuitEvasionParallelEnv(game.SpecFields, ParallelEnv):
         pursuer_action = core.action_components(actions["pursuer"], "pursuer")
         evader_action = core.action_components(actions["evader"], "evader")
 
-        before = self._game
+        before, spec = self._game, self.spec
         next_state, captured, elapsed = core.transition_one(
-            before.state, pursuer_action, evader_action, self.dt, self.params
+            before.state, pursuer_action, evader_action, spec.dt, self.params
         )
         potential = 0.0
-        if self.reward_shaping is not None and not captured:
+        if spec.reward_shaping is not None and not captured:
             potential = self._phi(next_state)
-        after = self._game = game.advance(
-            before, next_state, captured, elapsed, self.spec, potential
-        )
-        reward = game.reward(before, after, self.spec)
-        truncated = game.truncated(after, self.spec)
+        after = self._game = game.advance(before, next_state, captured, elapsed, spec, potential)
+        reward = game.reward(before, after, spec)
+        truncated = game.truncated(after, spec)
         if captured or truncated:
             self.agents = []
         if self._renderer is not None:
