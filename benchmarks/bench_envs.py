@@ -12,7 +12,7 @@ the min and max over the repeats. Rates count env-steps (one step of one game; a
 ``N`` games is ``N`` env-steps), or states for the solver and samples for the PPO update. Rows:
 
 * pe-env: the PettingZoo ``ParallelEnv`` and the Gymnasium role env (one game each), the
-  Gymnasium vector env and the stable-baselines3 ``VecEnv`` (``N`` games in one NumPy pass)
+  Gymnasium vector env and the stable-baselines3 ``VecEnv`` (``N`` games in one batched step)
   against the "straight" opponent and against the Nash evader re-planned every step (``solve``
   each step), and the evader's vector env against the re-planning ``"paper_replanned"`` pursuer (the
   solver at an episode's first step, then :func:`baselines.policies.first_reach`);
@@ -414,12 +414,8 @@ PROFILE_ROWS = (
     ("  GameBatch.play", "vector_env.py", "play"),
     ("    action checks (both)", "core.py", "checked_actions"),
     ("    core.transition", "core.py", "transition"),
-    ("      per-block pass", "dynamics.py", "_advance_block"),
-    ("        projection (both)", "dynamics.py", "_project_into"),
-    ("        free phase, cap test", "dynamics.py", "_free_motion"),
-    ("      capped rows (all blocks)", "dynamics.py", "_finish_capped"),
-    ("        slide on the cap", "dynamics.py", "_slide"),
-    ("        crossing the cap", "dynamics.py", "_cross_cap"),
+    ("      motion, compiled pass", "_kernels.py", "step_rows"),
+    ("      slides' expm1/atan/log1p", "dynamics.py", "_finish_slides"),
     ("      capture search", "dynamics.py", "_capture"),
     ("      state at capture", "dynamics.py", "propagate"),
     ("    rewards", "core.py", "pursuer_reward"),

@@ -36,7 +36,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pe_env.dynamics import step_actions as dynamics_step_actions
-from pe_env.dynamics import step_one as dynamics_step_one
+from pe_env.dynamics import step_one_actions as dynamics_step_one_actions
 from pe_env.params import GameParams
 
 __all__ = [
@@ -457,16 +457,6 @@ def transition(
     return Transition(state=np.asarray(result.state), captured=captured, elapsed=elapsed)
 
 
-def _unit_disk(x: float, y: float) -> tuple[float, float]:
-    """:func:`pe_env.dynamics.project_to_unit_disk` of one vector of Python floats (the same
-    arithmetic, so the same bits)."""
-    norm2 = x * x + y * y
-    if norm2 > 1.0:
-        norm = math.sqrt(norm2)
-        return x / norm, y / norm
-    return x, y
-
-
 def transition_one(
     state: State,
     pursuer_action: tuple[float, float],
@@ -486,11 +476,8 @@ def transition_one(
         ``(next_state, captured, elapsed)``: exactly (bit for bit) row 0 of :func:`transition` of
         the 1-row batch.
     """
-    ax, ay = _unit_disk(*pursuer_action)
-    wx, wy = _unit_disk(*evader_action)
-    accel, speed = params.pursuer_max_accel, params.evader_max_speed
-    next_state, captured, capture_time = dynamics_step_one(
-        state, (accel * ax, accel * ay), (speed * wx, speed * wy), dt, params
+    next_state, captured, capture_time = dynamics_step_one_actions(
+        state, pursuer_action, evader_action, dt, params
     )
     return next_state, captured, capture_time if captured else dt
 

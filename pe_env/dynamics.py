@@ -2,7 +2,10 @@
 
 This module is the single implementation of the motion shared by every layer of the project (the
 PettingZoo env, the Gymnasium role envs, the batched vector env and the Nash solver's rollouts). It
-is pure NumPy, float64, batched over a leading axis ``N`` and free of any Gymnasium import.
+is float64, batched over a leading axis ``N`` and free of any Gymnasium import. The motion of each
+row runs in compiled loops (:mod:`pe_env._kernels`, numba, imported on the first step) around
+NumPy's ``expm1``, ``arctan`` and ``log1p``; the capture search of the few rows that may meet
+within a step is NumPy.
 
 State ``x = (xP, yP, vPx, vPy, xE, yE)`` as in the paper (Section II). Controls are held constant
 over a step and given in *physical units*: the pursuer's thrust ``u`` with ``|u| <= ā_P`` and the
@@ -66,28 +69,16 @@ __all__ = [
     "step",
     "step_actions",
     "step_one",
+    "step_one_actions",
     "time_to_max_speed",
 ]
 
 FloatArray = NDArray[np.float64]
 
-# Speed bookkeeping on the cap (relative to v̄, far below any tolerance of interest):
-# * velocities computed on the cap, and input speeds found above it, get the norm
-#   v̄ (1 - _SPEED_MARGIN), so that rounding never takes a stored speed above v̄, however the norm is
-#   evaluated (hypot, sqrt of a sum of squares);
-# * a row starts on the cap when its speed² exceeds v̄² (1 - _ON_CAP_REL) (this includes the
-#   stored speeds), and then slides from t = 0 if u·v > 0;
-# * a free-phase speed² above v̄² (1 - _OVER_CAP_REL) at the end of the interval means that the
-#   cap was reached (or is exceeded by rounding) before it. Stored speeds are below that, so zero
-#   or inward thrust on the cap stays on the cheap free-phase path.
-_SPEED_MARGIN = 2.0**-48
-_ON_CAP_REL = 2.0**-45
-_OVER_CAP_REL = 2.0**-49
-_TINY_THRUST = 1e-100  # |u| / v̄ below which a thrust counts as zero on the cap
-# Rows per block of the batched kernels. Measured at N = 65536 (benchmarks/bench_envs.py, CPU
-# time): 16384 rows (temporaries of 128 KiB) beat 8192 and 32768 by 10-20%; the per-call overhead
-# of the ufuncs falls with the block and the cache misses rise.
-_CHUNK = 16384
+# Rows per block: the compiled passes of the motion run block by block, NumPy's transcendental
+# functions on each block's sliding rows between them (their buffer of 10 rows of 8192 floats,
+# 640 KiB, stays in cache); the capture search handles its candidates in blocks of this size too.
+_CHUNK = 8192
 
 
 # Capture search (see `step`). Stage 1, conservative advancement: iterations before a row is
@@ -103,59 +94,18 @@ _MAX_GRID_ITERATIONS = 200
 # i.e. at the level of the rounding of the positions themselves.
 _POS_TOL = 2.0**-50
 
-
-class _ArrayMath:
-    """The elementary functions of the motion's kernels on arrays (NumPy's ufuncs)."""
-
-    sqrt = staticmethod(np.sqrt)
-    copysign = staticmethod(np.copysign)
-    minimum = staticmethod(np.minimum)
-    fmax = staticmethod(np.fmax)
-    divide = staticmethod(np.divide)
-    expm1 = staticmethod(np.expm1)
-    arctan = staticmethod(np.arctan)
-    log1p = staticmethod(np.log1p)
+_KERNELS = None
 
 
-class _FloatMath:
-    """The same functions on Python floats, giving the same bits as `_ArrayMath` elementwise.
+def kernels():
+    """The compiled kernels (:mod:`pe_env._kernels`), imported on first use: importing numba
+    costs about 0.4 s, which ``import pe_env`` does not pay."""
+    global _KERNELS
+    if _KERNELS is None:
+        from pe_env import _kernels
 
-    ``math.sqrt`` and ``math.copysign`` are exact like NumPy's; NumPy's own ``expm1``, ``arctan``
-    and ``log1p`` (whose SIMD versions differ from the C library's ``math`` in the last bit) are
-    called on the float, about 0.1 µs each. ``divide`` and ``fmax`` follow IEEE like the ufuncs
-    (``0/0`` is NaN, ``fmax`` ignores a NaN), where Python would raise or propagate.
-    """
-
-    sqrt = staticmethod(math.sqrt)
-    copysign = staticmethod(math.copysign)
-    minimum = staticmethod(min)
-
-    @staticmethod
-    def fmax(x: float, y: float) -> float:
-        return x if (y != y or x >= y) else y
-
-    @staticmethod
-    def divide(x: float, y: float) -> float:
-        if y:
-            return x / y
-        if x == 0.0 or x != x:
-            return math.nan
-        return math.copysign(math.inf, x) * math.copysign(1.0, y)
-
-    @staticmethod
-    def expm1(x: float) -> float:
-        return float(_np_expm1(x))
-
-    @staticmethod
-    def arctan(x: float) -> float:
-        return float(_np_arctan(x))
-
-    @staticmethod
-    def log1p(x: float) -> float:
-        return float(_np_log1p(x))
-
-
-_np_expm1, _np_arctan, _np_log1p = np.expm1, np.arctan, np.log1p
+        _KERNELS = _kernels
+    return _KERNELS
 
 
 def project_to_unit_disk(a: ArrayLike) -> FloatArray:
@@ -178,19 +128,14 @@ def scaled_unit_disk(a: ArrayLike, scale: float) -> FloatArray:
     """``scale * project_to_unit_disk(a)`` of ``(N, 2)`` vectors: the actions as physical controls.
 
     The one implementation of the projection (:func:`project_to_unit_disk` calls it with
-    ``scale = 1``, and :func:`pe_env.core.transition` runs its kernel block by block inside the
-    step). ``a`` may be float32 (converted exactly, on the fly) or any real dtype. Returns a
-    column-major ``(N, 2)`` float64 array (each component contiguous, as :func:`step` reads it):
-    ``scale * (a / sqrt(max(|a|², 1)))``, whose division by exactly 1 leaves the short vectors
-    unchanged, bit for bit, and whose multiplication by ``scale = 1`` is skipped (it is exact).
+    ``scale = 1``, and :func:`step_actions` runs its kernel row by row inside the step). ``a`` may
+    be float32 (converted exactly) or any real dtype. Returns a column-major ``(N, 2)`` float64
+    array: ``scale * (a / sqrt(max(|a|², 1)))``, whose short vectors are unchanged, bit for bit,
+    and whose multiplication by ``scale = 1`` is skipped (it is exact).
     """
     a = _as_vectors(a)
     out = np.empty((2, a.shape[0]))
-    scratch = np.empty(min(_CHUNK, a.shape[0]))
-    for lo in range(0, a.shape[0], _CHUNK):
-        hi = min(lo + _CHUNK, a.shape[0])
-        x, y, s = out[0, lo:hi], out[1, lo:hi], scratch[: hi - lo]
-        _project_into(a[lo:hi, 0], a[lo:hi, 1], float(scale), x, y, s)
+    kernels().unit_disk_rows(a, float(scale), out)
     return out.T
 
 
@@ -204,44 +149,19 @@ def _as_vectors(a: ArrayLike) -> NDArray[np.floating]:
     return a
 
 
-def _project_into(ax, ay, scale, x, y, s):
-    """``(x, y) = scale * (a / sqrt(max(|a|², 1)))`` for component arrays ``ax, ay`` (any stride,
-    float32 or float64) into float64 ``x, y``, in a few in-place passes (``s``: scratch)."""
-    if ax.dtype != np.float64:
-        # Exact conversion first: float64 loops on contiguous arrays beat casting ufuncs (2x).
-        np.copyto(x, ax)
-        np.copyto(y, ay)
-        ax, ay = x, y
-    np.multiply(ax, ax, out=s)
-    s += ay * ay  # |a|², as a0 * a0 + a1 * a1
-    np.maximum(s, 1.0, out=s)
-    np.sqrt(s, out=s)
-    np.divide(ax, s, out=x)
-    np.divide(ay, s, out=y)
-    if scale != 1.0:
-        x *= scale
-        y *= scale
-
-
 class _Controls:
-    """One agent's ``(N, 2)`` controls as `step` reads them: physical controls as given, or
-    actions projected onto the unit disk and scaled (:func:`scaled_unit_disk`) block by block
-    while the block is in cache, with the same kernel and hence the same bits."""
+    """One agent's ``(N, 2)`` controls as `step` reads them: physical controls as given
+    (``scale`` None), or actions that the kernel projects onto the unit disk and scales row by
+    row (:func:`scaled_unit_disk`'s kernel, hence the same bits)."""
 
     def __init__(self, a: ArrayLike, scale: float | None = None) -> None:
         self.scale = None if scale is None else float(scale)
         self.a = np.asarray(a, dtype=np.float64) if scale is None else _as_vectors(a)
-        self._buffer: FloatArray | None = None
 
-    def block(self, lo: int, hi: int) -> FloatArray:
-        """Rows ``lo:hi`` as a ``(2, hi - lo)`` array of contiguous components."""
-        if self.scale is None:
-            return _rows_of(self.a, lo, hi)
-        if self._buffer is None:
-            self._buffer = np.empty((3, min(_CHUNK, self.a.shape[0])))
-        out = self._buffer[:, : hi - lo]
-        _project_into(self.a[lo:hi, 0], self.a[lo:hi, 1], self.scale, *out)
-        return out[:2]
+    @property
+    def kernel_scale(self) -> float:
+        """The kernels' convention: the scale of the actions, 0 for physical controls."""
+        return 0.0 if self.scale is None else self.scale
 
     def rows(self, rows: NDArray[np.intp]) -> FloatArray:
         """The physical controls of ``rows``, ``(len(rows), 2)``."""
@@ -274,221 +194,48 @@ def time_to_max_speed(velocity: ArrayLike, thrust: ArrayLike, max_speed: float) 
     """
     v = np.asarray(velocity, dtype=np.float64)
     u = np.asarray(thrust, dtype=np.float64)
-    vx, vy, ux, uy = np.broadcast_arrays(v[..., 0], v[..., 1], u[..., 0], u[..., 1])
-    a = ux * ux + uy * uy
-    with np.errstate(all="ignore"):
-        t = _time_to_cap(vx, vy, ux, uy, a, float(max_speed))
-    return np.where(a > 0.0, t, np.inf)
-
-
-def _time_to_cap(vx, vy, ux, uy, a, vmax, xp=_ArrayMath):
-    """Positive root of ``a t² + 2 b t + c = 0``, ``a = |u|² > 0``, ``b = u·v``, ``c = |v|² - v̄²``.
-
-    ``c`` is clamped to ``<= 0`` (a speed above the cap by rounding counts as on the cap), so the
-    roots have opposite signs (product ``c/a <= 0``) and ``b² - ac >= 0``. With the
-    cancellation-free ``q = -(b + sign(b) √(b² - ac))`` the roots are ``q/a`` and ``c/q``; the
-    positive one is their ``fmax`` (which also skips the ``0/0`` of ``c/q`` when ``b = c = 0``: on
-    the cap with perpendicular thrust, root ``q/a = 0``). On arrays, or on floats with
-    ``xp=_FloatMath`` (then ``a > 0`` is required).
-    """
-    b = ux * vx + uy * vy
-    c = xp.minimum(vx * vx + vy * vy - vmax * vmax, 0.0)
-    q = -(b + xp.copysign(xp.sqrt(b * b - a * c), b))
-    return xp.fmax(q / a, xp.divide(c, q))
-
-
-def _motion(px, py, vx, vy, ux, uy, t, vmax, out=None):
-    """Closed-form pursuer motion on 1-D component arrays of equal length (module docstring).
-
-    ``t`` is an array of the same length or a scalar. Returns ``(px, py, vx, vy)`` at time ``t``,
-    written into ``out`` (four arrays of that length) when given, else into new arrays. The caller
-    sets ``np.errstate(all="ignore")``.
-
-    Rows on the cap with outward thrust slide from the start; the others move freely (eq. (pt)),
-    and those whose speed crosses the cap before ``t`` slide after ``t_sat`` (eq. (tptp)). The
-    free phase is evaluated for every row (`_free_motion`); the rows that touch the cap are
-    redone (`_capped_rows`).
-    """
-    n = px.size
-    if out is None:
-        out = tuple(np.empty(n) for _ in range(4))
-    rows = _free_motion(px, py, vx, vy, ux, uy, t, vmax, out)
-    if rows.size:
-        _capped_rows(rows, px, py, vx, vy, ux, uy, t, vmax, out)
-    return out
-
-
-def _free_motion(px, py, vx, vy, ux, uy, t, vmax, out):
-    """The free phase of `_motion` for every row into ``out`` (a few in-place passes), and the
-    indices of the rows that may not be free: on the cap at the start, or above it at ``t``."""
-    n = px.size
-    fpx, fpy, fvx, fvy = out
-    vmax2 = vmax * vmax
-    s2 = np.multiply(vx, vx)
-    tmp = np.multiply(vy, vy)
-    s2 += tmp  # |v|²
-    special = np.greater(s2, vmax2 * (1.0 - _ON_CAP_REL))
-    # Free phase over the whole interval, eq. (vpt) and eq. (pt): v0 + u t, p0 + (v0 + v(t)) t / 2.
-    half_t = 0.5 * t
-    np.multiply(ux, t, out=fvx)
-    fvx += vx
-    np.multiply(uy, t, out=fvy)
-    fvy += vy
-    np.add(vx, fvx, out=fpx)
-    fpx *= half_t
-    fpx += px
-    np.add(vy, fvy, out=fpy)
-    fpy *= half_t
-    fpy += py
-    np.multiply(fvx, fvx, out=s2)
-    np.multiply(fvy, fvy, out=tmp)
-    s2 += tmp  # the free-phase |v(t)|²
-    special |= np.greater(s2, vmax2 * (1.0 - _OVER_CAP_REL), out=np.empty(n, dtype=bool))
-    return special.nonzero()[0]
-
-
-def _capped_rows(rows, px, py, vx, vy, ux, uy, t, vmax, out):
-    """`_motion` of the ``rows`` flagged by `_free_motion` (``out`` holds their free phase).
-
-    On the cap (up to the rounding margin) with u·v > 0: the slide from t = 0 (the bound on u·v
-    also keeps |u| > 1e-100 v̄ there: v̄/|u| must not overflow). Else, the free-phase speed² is a
-    convex function of t that starts <= v̄², so it is above v̄² at t exactly when the cap was
-    reached before t: those rows slide after t_sat (`_cross_cap`). The others stay free.
-    """
-    fpx, fpy, fvx, fvy = out
-    vmax2 = vmax * vmax
-    rvx, rvy, rux, ruy = vx[rows], vy[rows], ux[rows], uy[rows]
-    b = rux * rvx + ruy * rvy  # u·v
-    sliding = (rvx * rvx + rvy * rvy > vmax2 * (1.0 - _ON_CAP_REL)) & (b > _TINY_THRUST * vmax2)
-    if rows.size == px.size and sliding.all():
-        _slide(px, py, vx, vy, ux, uy, ux * ux + uy * uy, b, t, vmax, out)
-        return
-    k = sliding.nonzero()[0]
-    if k.size:
-        on = rows[k]
-        tt = t[on] if isinstance(t, np.ndarray) else t
-        ox, oy = rux[k], ruy[k]
-        fpx[on], fpy[on], fvx[on], fvy[on] = _slide(
-            px[on], py[on], rvx[k], rvy[k], ox, oy, ox * ox + oy * oy, b[k], tt, vmax
-        )
-    if k.size < rows.size:
-        other = rows[(~sliding).nonzero()[0]]
-        gx, gy = fvx[other], fvy[other]
-        crossing = other[(gx * gx + gy * gy > vmax2 * (1.0 - _OVER_CAP_REL)).nonzero()[0]]
-        if crossing.size:
-            _cross_cap(crossing, px, py, vx, vy, ux, uy, t, vmax, out)
-
-
-def _cross_cap(rows, px, py, vx, vy, ux, uy, t, vmax, out):
-    """Rows of `_motion` whose free-phase speed ends above the cap: free until t_sat, then slide."""
-    fpx, fpy, fvx, fvy = out
-    cpx, cpy, cvx, cvy, cux, cuy = px[rows], py[rows], vx[rows], vy[rows], ux[rows], uy[rows]
-    ct = t[rows] if isinstance(t, np.ndarray) else t
-    a = cux * cux + cuy * cuy
-    t_sat = _time_to_cap(cvx, cvy, cux, cuy, a, vmax)  # inf or NaN for zero thrust
-    # Thrust below 1e-100 v̄ counts as zero (its effect is nil, and v̄/|u| would overflow).
-    late = ~(t_sat < ct) | (a < (_TINY_THRUST * vmax) ** 2)
-    if late.any():
-        # The cap is not reached before t: the speed is above the threshold only by rounding, or
-        # the input speed is above v̄ (then zero thrust coasts, inward thrust is free). Free
-        # phase, with the velocity put back on the cap; the other rows slide below.
-        z = rows[late]
-        scale = (vmax * (1.0 - _SPEED_MARGIN)) / np.sqrt(fvx[z] * fvx[z] + fvy[z] * fvy[z])
-        fvx[z] *= scale
-        fvy[z] *= scale
-        keep = ~late
-        rows = rows[keep]
-        if rows.size == 0:
-            return
-        cpx, cpy, cvx, cvy = cpx[keep], cpy[keep], cvx[keep], cvy[keep]
-        cux, cuy, a, t_sat = cux[keep], cuy[keep], a[keep], t_sat[keep]
-        ct = ct[keep] if isinstance(ct, np.ndarray) else ct
-    # Free phase up to t_sat, eq. (pt), then the slide for the rest.
-    svx = cvx + cux * t_sat
-    svy = cvy + cuy * t_sat
-    half = 0.5 * t_sat
-    spx = cpx + (cvx + svx) * half
-    spy = cpy + (cvy + svy) * half
-    fpx[rows], fpy[rows], fvx[rows], fvy[rows] = _slide(
-        spx, spy, svx, svy, cux, cuy, a, svx * cux + svy * cuy, ct - t_sat, vmax
+    vx, vy, ux, uy = (
+        np.ascontiguousarray(c).ravel()
+        for c in np.broadcast_arrays(v[..., 0], v[..., 1], u[..., 0], u[..., 1])
     )
+    out = np.empty(vx.size)
+    kernels().time_to_cap_rows(vx, vy, ux, uy, float(max_speed), out)
+    return out.reshape(np.broadcast_shapes(v.shape[:-1], u.shape[:-1]))
 
 
-def _motion_one(px, py, vx, vy, ux, uy, t, vmax):
-    """`_motion` of one row in Python floats: the same branches (`_motion`, `_cross_cap`) and
-    the same kernels (`_time_to_cap`, `_slide` on `_FloatMath`), hence the same bits."""
-    vmax2 = vmax * vmax
-    b = ux * vx + uy * vy
-    if vx * vx + vy * vy > vmax2 * (1.0 - _ON_CAP_REL) and b > _TINY_THRUST * vmax2:
-        return _slide(px, py, vx, vy, ux, uy, ux * ux + uy * uy, b, t, vmax, xp=_FloatMath)
-    # Free phase, eq. (vpt) and eq. (pt), in `_motion`'s order of operations.
-    half_t = 0.5 * t
-    fvx = ux * t + vx
-    fvy = uy * t + vy
-    fpx = (vx + fvx) * half_t + px
-    fpy = (vy + fvy) * half_t + py
-    if not fvx * fvx + fvy * fvy > vmax2 * (1.0 - _OVER_CAP_REL):
-        return fpx, fpy, fvx, fvy
-    a = ux * ux + uy * uy
-    # `_cross_cap`: zero thrust (where `_time_to_cap` divides by zero) or a cap not reached before
-    # t keeps the free phase with the speed put back on the cap.
-    if (
-        a < (_TINY_THRUST * vmax) ** 2
-        or not (t_sat := _time_to_cap(vx, vy, ux, uy, a, vmax, xp=_FloatMath)) < t
-    ):
-        scale = (vmax * (1.0 - _SPEED_MARGIN)) / math.sqrt(fvx * fvx + fvy * fvy)
-        return fpx, fpy, fvx * scale, fvy * scale
-    svx = vx + ux * t_sat
-    svy = vy + uy * t_sat
-    half = 0.5 * t_sat
-    spx = px + (vx + svx) * half
-    spy = py + (vy + svy) * half
-    return _slide(
-        spx, spy, svx, svy, ux, uy, a, svx * ux + svy * uy, t - t_sat, vmax, xp=_FloatMath
-    )
+def _motion(px, py, vx, vy, ux, uy, t, vmax):
+    """Closed-form pursuer motion (module docstring) of each row of 1-D contiguous component
+    arrays of equal length; ``t`` an array of that length or a scalar. Returns
+    ``(px, py, vx, vy)`` at time ``t``."""
+    t = np.ascontiguousarray(t, dtype=np.float64).reshape(-1)
+    n = px.size
+    out = np.empty((4, n))
+    k = kernels()
+    rows, buf = _slide_buffers(n)
+    for lo in range(0, n, _CHUNK):
+        m = k.motion_rows(px, py, vx, vy, ux, uy, t, vmax, lo, min(lo + _CHUNK, n), out, rows, buf)
+        if m:
+            _finish_slides(k, buf, m, rows, vmax, out)
+    return out[0], out[1], out[2], out[3]
 
 
-def _slide(px, py, vx, vy, ux, uy, a, dot, tau, vmax, out=None, xp=_ArrayMath):
-    """Slide on the cap from ``(p, v)``, ``|v| = v̄``, ``u·v >= 0``, ``a = |u|² > 0``, ``tau >= 0``.
+def _slide_buffers(n: int) -> tuple[NDArray[np.intp], FloatArray]:
+    """The indices and the data of a block's sliding rows (:mod:`pe_env._kernels`)."""
+    size = max(1, min(_CHUNK, n))
+    return np.empty(size, dtype=np.intp), np.empty((kernels().SLIDE_FIELDS, size))
 
-    ``k = tan(ψ0/2) = (v × u) / (|v||u| + v·u)`` (half-angle formula, stable for ``v·u >= 0``;
-    ``|v| = v̄`` up to rounding); ``tan(ψ/2) = k e^{-cτ}``;
-    ``ψ0 - ψ = 2 atan(-k expm1(-cτ) / (1 + k² e^{-cτ}))`` (difference of arctangents);
-    ``∫₀^τ cos ψ = τ + log1p(k² expm1(-2cτ) / (1 + k²)) / c``, ``c = A/v̄``, ``g = 1/c = v̄/A``.
-    Returns ``(px, py, vx, vy)`` (into ``out`` if given); the speed is ``v̄ (1 - _SPEED_MARGIN)``
-    up to rounding. On arrays, or on floats with ``xp=_FloatMath`` (and no ``out``).
-    """
-    a_norm = xp.sqrt(a)
-    k = (vx * uy - vy * ux) / (vmax * a_norm + dot)
-    g = vmax / a_norm
-    em1 = xp.expm1(tau * (a_norm * (-1.0 / vmax)))  # e^{-cτ} - 1
-    e1 = em1 + 1.0  # e^{-cτ}; its absolute accuracy is all that is needed
-    em2 = em1 * (e1 + 1.0)  # expm1(-2cτ) = (e^{-cτ} - 1)(e^{-cτ} + 1), accurate for cτ -> 0
-    k2 = k * k
-    kt = k * e1  # tan(ψ/2)
-    kt2 = kt * kt
-    gv = ((1.0 - _SPEED_MARGIN) * g) / (1.0 + kt2)  # v̄ (1 - margin) / A / (1 + tan²(ψ/2))
-    cos_g = (1.0 - kt2) * gv  # cos ψ v̄ / A
-    sin_g = (kt + kt) * gv  # sin ψ v̄ / A
-    # v̄ ∫sin ψ / A = g² (ψ0 - ψ) and v̄ ∫cos ψ / A = g (τ + g log1p(...)).
-    int_sin = xp.arctan(k * em1 / (1.0 + k2 * e1)) * (g * (-2.0 * g))
-    int_cos = (tau + xp.log1p(k2 * em2 / (1.0 + k2)) * g) * g
-    # v = v̄ (cos ψ û - sin ψ û⊥), p = p1 + v̄ (∫cos ψ û - ∫sin ψ û⊥), û⊥ = (-ûy, ûx).
-    if xp is _FloatMath:
-        return (
-            px + int_cos * ux + int_sin * uy,
-            py + int_cos * uy - int_sin * ux,
-            cos_g * ux + sin_g * uy,
-            cos_g * uy - sin_g * ux,
-        )
-    if out is None:
-        out = tuple(np.empty_like(px) for _ in range(4))
-    ox, oy, ovx, ovy = out
-    np.add(px + int_cos * ux, int_sin * uy, out=ox)
-    np.subtract(py + int_cos * uy, int_sin * ux, out=oy)
-    np.add(cos_g * ux, sin_g * uy, out=ovx)
-    np.subtract(cos_g * uy, sin_g * ux, out=ovy)
-    return out
+
+def _finish_slides(k, buf, m, rows, vmax, out):
+    """The pursuer's state at the end of the ``m`` slides of a block (``buf``: their data, the
+    argument of ``expm1`` in its row) into the columns ``rows[:m]`` of ``out``: NumPy's
+    ``expm1``, ``arctan`` and ``log1p`` (in place) between the compiled passes."""
+    em1 = buf[k.EXPM1, :m]
+    np.expm1(em1, out=em1)
+    k.slide_arguments(buf, m)
+    arctan, log1p = buf[k.ARCTAN, :m], buf[k.LOG1P, :m]
+    np.arctan(arctan, out=arctan)
+    np.log1p(log1p, out=log1p)
+    k.slide_finish(buf, m, rows, vmax, out)
 
 
 def pursuer_motion(
@@ -531,13 +278,6 @@ def pursuer_motion(
     )
 
 
-def _rows_of(a: FloatArray, lo: int, hi: int) -> FloatArray:
-    """The components of rows ``lo:hi`` of an ``(N, k)`` array as a ``(k, hi - lo)`` array whose
-    rows are contiguous: a view for column-major input, else one transposing copy."""
-    block = a[lo:hi].T
-    return block if block.strides[1] == block.itemsize else np.ascontiguousarray(block)
-
-
 def _checked_batch(state: ArrayLike, u_shape: tuple, w_shape: tuple, t: ArrayLike):
     """``(state, n, t)``: the (N, 6) float64 state, its N, and ``t`` as a float or an (N,)
     contiguous array, after checking that the controls' shapes are (N, 2)."""
@@ -558,64 +298,28 @@ def _checked_batch(state: ArrayLike, u_shape: tuple, w_shape: tuple, t: ArrayLik
     return state, n, t
 
 
-def _prepare(state: ArrayLike, thrust: ArrayLike, evader_velocity: ArrayLike, t: ArrayLike):
-    u = np.asarray(thrust, dtype=np.float64)
-    w = np.asarray(evader_velocity, dtype=np.float64)
-    state, n, t = _checked_batch(state, u.shape, w.shape, t)
-    return state, u, w, n, t
-
-
-def _advance_block(state, u, w, t, lo, hi, vmax, out_t, deferred=None):
-    """Rows ``lo:hi`` advanced by ``t`` into ``out_t[:, lo:hi]`` (``out_t`` is ``(6, N)``;
-    ``u`` and ``w`` are `_Controls`). With a list ``deferred``, the rows that touch the cap, if
-    they are few (under a quarter of a block), get only their free phase here: their data is
-    appended, to be finished with those of other blocks (`_finish_capped`) in calls of thousands
-    of rows, not hundreds (the NumPy calls' overhead would dominate)."""
-    tb = t[lo:hi] if isinstance(t, np.ndarray) else t
-    px, py, vx, vy, ex, ey = _rows_of(state, lo, hi)
-    ux, uy = u.block(lo, hi)
-    out = tuple(out_t[j, lo:hi] for j in range(4))
-    if deferred is None:
-        _motion(px, py, vx, vy, ux, uy, tb, vmax, out=out)
-    else:
-        rows = _free_motion(px, py, vx, vy, ux, uy, tb, vmax, out)
-        if rows.size >= _CHUNK // 4:  # enough rows for efficient calls: finish them now
-            _capped_rows(rows, px, py, vx, vy, ux, uy, tb, vmax, out)
-        elif rows.size:  # gathered now, while the block is in cache
-            deferred.append((rows + lo, *(c[rows] for c in (px, py, vx, vy, ux, uy, *out))))
-    wx, wy = w.block(lo, hi)
-    ox, oy = out_t[4, lo:hi], out_t[5, lo:hi]
-    np.multiply(wx, tb, out=ox)  # eq. (et)
-    ox += ex
-    np.multiply(wy, tb, out=oy)
-    oy += ey
-    return tb, px, py, ex, ey
-
-
-def _finish_capped(t, vmax, out_t, deferred):
-    """`_capped_rows` of the rows deferred by `_advance_block`: the blocks' rows are merged into
-    batches of at most `_CHUNK` rows (so that no temporary outgrows those of the blocks)."""
-    batch, size = [], 0
-    for piece in deferred:
-        if batch and size + piece[0].size > _CHUNK:
-            _finish_batch(t, vmax, out_t, batch)
-            batch, size = [], 0
-        batch.append(piece)
-        size += piece[0].size
-    if batch:
-        _finish_batch(t, vmax, out_t, batch)
-
-
-def _finish_batch(t, vmax, out_t, pieces):
-    if len(pieces) == 1:
-        rows, *parts = pieces[0]
-    else:
-        rows, *parts = (np.concatenate(columns) for columns in zip(*pieces, strict=True))
-    tt = t[rows] if isinstance(t, np.ndarray) else t
-    fixed = parts[6:]  # their free phase, replaced by their motion
-    _capped_rows(np.arange(rows.size), *parts[:6], tt, vmax, fixed)
-    for j in range(4):
-        out_t[j, rows] = fixed[j]
+def _advance(state, u, w, t, vmax, r, w_bound):
+    """Every row advanced over ``t`` (:func:`pe_env._kernels.step_rows`, block by block): the
+    ``(6, N)`` states at ``t`` (no capture), the ``(N,)`` flags of the rows that may meet within
+    the step (``r``: the capture radius, ``w_bound``: a bound of the evader's speeds) and their
+    count."""
+    n = state.shape[0]
+    out_t = np.empty((6, n))
+    near = np.empty(n, dtype=np.bool_)
+    times = t if isinstance(t, np.ndarray) else np.full(1, t)
+    k = kernels()
+    rows, buf = _slide_buffers(n)
+    count = 0
+    with np.errstate(all="ignore"):
+        for lo in range(0, n, _CHUNK):
+            m, c = k.step_rows(
+                state, u.a, w.a, u.kernel_scale, w.kernel_scale, times, vmax, r, w_bound,
+                lo, min(lo + _CHUNK, n), out_t, near, rows, buf,
+            )  # fmt: skip
+            count += c
+            if m:
+                _finish_slides(k, buf, m, rows, vmax, out_t)
+    return out_t, near, count
 
 
 def propagate(
@@ -637,13 +341,9 @@ def propagate(
     Returns:
         ``(N, 6)`` float64 state at time ``t`` (column-major).
     """
-    state, u, w, n, t = _prepare(state, thrust, evader_velocity, t)
-    u, w = _Controls(u), _Controls(w)
-    out_t = np.empty((6, n))
-    vmax = float(params.pursuer_max_speed)
-    with np.errstate(all="ignore"):
-        for lo in range(0, n, _CHUNK):
-            _advance_block(state, u, w, t, lo, min(lo + _CHUNK, n), vmax, out_t)
+    u, w = _Controls(thrust), _Controls(evader_velocity)
+    state, _, t = _checked_batch(state, u.a.shape, w.a.shape, t)
+    out_t, _, _ = _advance(state, u, w, t, float(params.pursuer_max_speed), 0.0, 0.0)
     return out_t.T
 
 
@@ -734,42 +434,23 @@ def step_actions(
 
 
 def _step(state, u, w, dt, params):
-    """:func:`step` with the controls as `_Controls` (physical, or actions projected in the loop:
-    :func:`pe_env.core.transition`)."""
+    """:func:`step` with the controls as `_Controls` (physical, or actions projected in the
+    kernel: :func:`pe_env.core.transition`)."""
     state, n, dt = _prepare_step(state, u, w, dt)
     vmax = float(params.pursuer_max_speed)
     r = float(params.capture_radius)
-    vmax_margin = vmax * (1.0 + 1e-12)  # stored speeds are <= v̄ up to rounding
-    out_t = np.empty((6, n))
-    near = []
+    out_t, near, count = _advance(state, u, w, dt, vmax, r, w.norm_bound())
     captured = np.zeros(n, dtype=bool)
     capture_time = np.full(n, np.nan)
-    # A bound of |w| over the whole batch, for the early-out.
-    w_bound = w.norm_bound()
-    # Several blocks: the rows that touch the cap are finished together after the loop.
-    deferred = [] if n > _CHUNK else None
-    with np.errstate(all="ignore"):
-        for lo in range(0, n, _CHUNK):
-            hi = min(lo + _CHUNK, n)
-            tb, px, py, ex, ey = _advance_block(state, u, w, dt, lo, hi, vmax, out_t, deferred)
-            # Crude lower bound of the distance over the step: |d'| <= |vP| + |w| <= v̄ + max|w|.
-            reach = r + (vmax_margin + w_bound) * tb
-            dx = np.subtract(ex, px)
-            dy = np.subtract(ey, py)
-            dx *= dx
-            dy *= dy
-            dx += dy  # |d0|²
-            close = np.less_equal(dx, reach * reach)
-            if close.any():
-                near.append(close.nonzero()[0] + lo)
-        if deferred:
-            _finish_capped(dt, vmax, out_t, deferred)
-        rows = np.concatenate(near) if near else np.zeros(0, dtype=np.intp)
-        if rows.size:
-            _capture(state, u.rows(rows), w.rows(rows), dt, out_t, rows, vmax, r, captured,
-                     capture_time)  # fmt: skip
+    if count:
+        candidates = near.nonzero()[0]
+        with np.errstate(all="ignore"):
+            for lo in range(0, candidates.size, _CHUNK):
+                rows = candidates[lo : lo + _CHUNK]
+                _capture(state, u.rows(rows), w.rows(rows), dt, out_t, rows, vmax, r, captured,
+                         capture_time)  # fmt: skip
     out = out_t.T
-    if np.any(captured):
+    if count and captured.any():
         rows = np.flatnonzero(captured)
         out[rows] = propagate(state[rows], u.rows(rows), w.rows(rows), capture_time[rows], params)
     return StepResult(state=out, captured=captured, capture_time=capture_time)
@@ -785,7 +466,7 @@ def step_one(
     dt: float,
     params: GameParams,
 ) -> tuple[State, bool, float]:
-    """:func:`step` of one game in Python floats, for the scalar envs (about 2 µs, not 50).
+    """:func:`step` of one game in Python floats, for the scalar envs.
 
     Args:
         state: ``(xP, yP, vPx, vPy, xE, yE)`` as six floats.
@@ -795,32 +476,60 @@ def step_one(
 
     Returns:
         ``(state, captured, capture_time)``: the six floats, bool and float (NaN if not captured)
-        of row 0 of :func:`step` on the one-row batch, bit for bit. NumPy's per-call overhead
-        (about 1 µs a ufunc on tiny arrays) would dominate a single game, so the motion runs on
-        floats through the same kernels (`_motion_one`); a game that may be captured within the
-        step (rare: the last step of an episode) goes through :func:`step` itself.
+        of row 0 of :func:`step` on the one-row batch, bit for bit: the compiled row functions
+        that :func:`step` runs on each row, on floats (NumPy's per-call overhead, about 1 µs a
+        ufunc on tiny arrays, would dominate a single game), and NumPy's ``expm1``, ``arctan``
+        and ``log1p`` on floats for a slide along the cap; a game that may be captured within
+        the step (rare: the last step of an episode) goes through :func:`step` itself.
     """
+    return _step_one(state, thrust, evader_velocity, 0.0, 0.0, dt, params)
+
+
+def step_one_actions(
+    state: State,
+    pursuer_action: tuple[float, float],
+    evader_action: tuple[float, float],
+    dt: float,
+    params: GameParams,
+) -> tuple[State, bool, float]:
+    """:func:`step_one` with the environments' actions (``(x, y)`` floats), projected and scaled
+    in the kernel as :func:`step_actions` does: row 0 of :func:`step_actions`, bit for bit."""
+    return _step_one(
+        state,
+        pursuer_action,
+        evader_action,
+        float(params.pursuer_max_accel),
+        float(params.evader_max_speed),
+        dt,
+        params,
+    )
+
+
+def _step_one(state, u, w, u_scale, w_scale, dt, params):
+    """`step_one` (scales 0: physical controls) and `step_one_actions` (the actions' scales)."""
+    k = kernels()
+    vmax = params.pursuer_max_speed
+    dt = float(dt)
     px, py, vx, vy, ex, ey = state
-    ux, uy = thrust
-    wx, wy = evader_velocity
-    vmax = float(params.pursuer_max_speed)
-    r = float(params.capture_radius)
-    # The early-out of `step` with this row's |w| (rounded down by at most an ulp, far below the
-    # 1e-12 margin on v̄): beyond `reach` the agents cannot meet within the step.
-    reach = r + (vmax * (1.0 + 1e-12) + math.sqrt(wx * wx + wy * wy)) * dt
-    dx = ex - px
-    dy = ey - py
-    if not dx * dx + dy * dy > reach * reach:
-        result = step(
-            np.array((state,)), np.array((thrust,)), np.array((evader_velocity,)), dt, params
+    state = (float(px), float(py), float(vx), float(vy), float(ex), float(ey))
+    u = (float(u[0]), float(u[1]))
+    w = (float(w[0]), float(w[1]))
+    result, near, sliding, slide = k.step_one(
+        state, u, w, u_scale, w_scale, dt, vmax, params.capture_radius
+    )
+    if near:
+        u = _Controls(np.array((u,)), u_scale or None)
+        w = _Controls(np.array((w,)), w_scale or None)
+        step = _step(np.array((state,)), u, w, dt, params)
+        return tuple(step.state[0].tolist()), bool(step.captured[0]), float(step.capture_time[0])
+    if sliding:  # NumPy's functions on a float: the bits of their loops on arrays
+        em1 = float(np.expm1(slide[-1]))
+        arctan, log1p = k.slide_arguments_one(slide[-2], em1)
+        px, py, vx, vy = k.slide_end_one(
+            slide, vmax, em1, float(np.arctan(arctan)), float(np.log1p(log1p))
         )
-        return (
-            tuple(result.state[0].tolist()),
-            bool(result.captured[0]),
-            float(result.capture_time[0]),
-        )
-    qx, qy, qvx, qvy = _motion_one(px, py, vx, vy, ux, uy, dt, vmax)
-    return (qx, qy, qvx, qvy, ex + wx * dt, ey + wy * dt), False, math.nan  # eq. (et)
+        return (px, py, vx, vy, result[4], result[5]), False, math.nan
+    return result, False, math.nan
 
 
 def _capture(state, u, w, dt, out_t, rows, vmax, r, captured, capture_time):
