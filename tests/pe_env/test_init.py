@@ -33,3 +33,20 @@ def test_make_with_module_prefix_and_import_hygiene_in_a_fresh_interpreter():
         "assert not bad, bad\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_import_leaves_the_compiled_kernels_to_the_first_step():
+    """``import pe_env`` does not import numba (about 0.4 s); the first step does, and its
+    kernels, compiled or loaded from numba's cache, give the scalar path's bits."""
+    code = (
+        "import sys\n"
+        "import pe_env\n"
+        "from pe_env import GameParams, core\n"
+        "assert 'numba' not in sys.modules and 'pe_env._kernels' not in sys.modules\n"
+        "state = (0.0, 0.0, 2.0, 0.0, 5.0, 1.0)\n"
+        "one = core.transition_one(state, (0.6, 0.8), (1.0, 1.0), 0.1, GameParams())\n"
+        "assert 'numba' in sys.modules\n"
+        "batch = core.transition([state], [(0.6, 0.8)], [(1.0, 1.0)], 0.1, GameParams())\n"
+        "assert tuple(batch.state[0].tolist()) == one[0], (batch.state[0], one[0])\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
