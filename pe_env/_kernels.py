@@ -14,7 +14,10 @@ arguments of ``arctan`` and ``log1p`` (:func:`slide_arguments`), the last the st
 (:func:`slide_finish`). The sliding rows' data travels in a ``(SLIDE_FIELDS, m)`` buffer.
 
 Importing numba costs about 0.4 s, so ``import pe_env`` does not import this module:
-:func:`pe_env.dynamics.kernels` does, on the first step. No ``parallel=True``: the evaluation
+:func:`pe_env.dynamics.kernels` does, on the first step. Without numba (it is a dependency of
+the package; a test removes it) the same functions run interpreted, far slower, with the same
+bits: their arithmetic is Python's (IEEE double, no fused operations), and they divide by zero
+only on NumPy's floats, whose IEEE results are numba's. No ``parallel=True``: the evaluation
 forks worker processes, which a GNU OpenMP runtime started in the parent would abort.
 """
 
@@ -23,7 +26,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+try:
+    from numba import njit
+
+    COMPILED = True
+except ImportError:  # NumPy alone: the same functions, interpreted (slowly)
+    COMPILED = False
+
+    def njit(*args, **kwargs):
+        """No numba: the functions run as they are written."""
+        return args[0] if args and callable(args[0]) else (lambda function: function)
+
 
 # Speed bookkeeping on the cap (relative to v̄, far below any tolerance of interest):
 # * velocities computed on the cap, and input speeds found above it, get the norm
@@ -91,7 +105,9 @@ def time_to_cap(vx, vy, ux, uy, a, vmax):
     if c > 0.0:  # as np.minimum(c, 0): NaN stays NaN
         c = 0.0
     q = -(b + math.copysign(math.sqrt(b * b - a * c), b))
-    return _fmax(q / a, c / q)
+    # q = 0 only for b = c = 0: c/q is 0/0, NaN, which fmax skips (written out for the
+    # interpreted functions, whose floats would raise ZeroDivisionError)
+    return _fmax(q / a, c / q if q != 0.0 else math.nan)
 
 
 @_inline
@@ -125,7 +141,9 @@ def pursuer_start(px, py, vx, vy, ux, uy, t, vmax):
     if not fvx * fvx + fvy * fvy > vmax2 * (1.0 - _OVER_CAP_REL):
         return False, fpx, fpy, fvx, fvy, 0.0, 0.0, 0.0
     a = ux * ux + uy * uy
-    t_sat = time_to_cap(vx, vy, ux, uy, a, vmax)  # inf or NaN for zero thrust
+    t_sat = 0.0
+    if not a < (_TINY_THRUST * vmax) ** 2:
+        t_sat = time_to_cap(vx, vy, ux, uy, a, vmax)
     if a < (_TINY_THRUST * vmax) ** 2 or not t_sat < t:
         scale = (vmax * (1.0 - _SPEED_MARGIN)) / math.sqrt(fvx * fvx + fvy * fvy)
         return False, fpx, fpy, fvx * scale, fvy * scale, 0.0, 0.0, 0.0

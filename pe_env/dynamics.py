@@ -51,7 +51,9 @@ arrays: each state component is contiguous, which makes the next call cheap. Use
 
 from __future__ import annotations
 
+import importlib
 import math
+import sys
 import warnings
 from dataclasses import dataclass
 
@@ -99,13 +101,23 @@ _KERNELS = None
 
 def kernels():
     """The compiled kernels (:mod:`pe_env._kernels`), imported on first use: importing numba
-    costs about 0.4 s, which ``import pe_env`` does not pay."""
+    costs about 0.4 s, which ``import pe_env`` does not pay. Without numba (not installed, or
+    blocked in ``sys.modules``), a fresh import of the module, whose functions then run
+    interpreted; it is not kept, so the compiled kernels return with numba."""
     global _KERNELS
-    if _KERNELS is None:
-        from pe_env import _kernels
-
-        _KERNELS = _kernels
-    return _KERNELS
+    if _KERNELS is not None and sys.modules.get("numba") is not None:
+        return _KERNELS
+    name = "pe_env._kernels"
+    kept = sys.modules.pop(name, None)
+    module = importlib.import_module(name)
+    if module.COMPILED:
+        _KERNELS = module
+    else:
+        del sys.modules[name]
+        if kept is not None:
+            sys.modules[name] = kept
+            sys.modules["pe_env"]._kernels = kept  # type: ignore[attr-defined]
+    return module
 
 
 def project_to_unit_disk(a: ArrayLike) -> FloatArray:
