@@ -80,6 +80,9 @@ _N_CREEP = 200
 # of τ; how much farther than ``r`` (relative to ``1 + T``, scaled units) the plan's point at the
 # chain's end may be from the evader for the end to count as the contact.
 _STATIONARY = 1e-12
+# Two values of τ this close (relative to ``1 + τ``) tie: the maximum's search keeps the point of
+# the smaller stationarity residual.
+_TIE = 1e-15
 _CONTACT = 1e-10
 # Steps and tolerance of the scalar roots.
 _N_ROOT = 80
@@ -143,34 +146,148 @@ def _narrow(lo, hi, f_lo, f_hi, side, x, fx):
 
 
 @njit(cache=True, error_model="numpy")
-def _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, offset, slope, by_time):
+def _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, offset, slope, by_time, guess):
     """The ``θT`` in the bracket where ``X(θT) + offset - slope T(θT)`` vanishes, on the paths
     of :func:`_path` (the gap ``φ``, with ``offset = r - d·Δ`` and ``slope = e``); with
-    ``by_time``, where ``T(θT) + offset`` does (the path of duration ``-offset``). Returns the
-    root with a guess of its path's entry angle and the guess's width (:func:`_entry`)."""
+    ``by_time``, where ``T(θT) + offset`` does (the path of duration ``-offset``); ``guess``:
+    the first path's entry angle (NaN: none; :func:`_entry`). Returns the root with a guess of
+    its path's entry angle: the last path's, moved along its tangent ``dθ1/dθT``.
+
+    Newton on ``θT``: the support's rate in the horizon is the terminal speed along ``d``
+    (``dX/dT = cos θT``), so the gap's derivative is ``(cos θT - slope) dT/dθT`` with
+    ``dT/dθT`` from :func:`_duration_rate`; Illinois regula falsi where a step leaves the
+    bracket or the rate is not defined."""
     side = 0
-    x = lo
-    th1, prev = math.nan, math.nan  # the last path's entry angle, for the next path's guess
+    x = _secant(lo, hi, f_lo, f_hi)
+    step_old = math.nan
     for _ in range(_N_ROOT):
-        x = _secant(lo, hi, f_lo, f_hi)
-        tt, xx, _yy, th1 = _path(x, a0, b, on_cap, th1, 4.0 * abs(x - prev) + 1e-9)[:4]
-        prev = x
+        tt, xx, _yy, th1 = _path(x, a0, b, on_cap, guess)[:4]
         fx = (tt + offset) if by_time else (xx + offset - slope * tt)
         if fx == 0.0:
-            return x, th1, 1e-9
+            return x, th1
         lo, hi, f_lo, f_hi, side = _narrow(lo, hi, f_lo, f_hi, side, x, fx)
         if abs(hi - lo) <= _XTOL:
-            break
-    root = lo if abs(f_lo) <= abs(f_hi) else hi
-    return root, th1, 4.0 * abs(root - x) + 1e-9
+            return (lo if abs(f_lo) <= abs(f_hi) else hi), th1
+        rate, th1_rate = _duration_rate(x, th1, a0, b, on_cap)
+        if by_time:
+            xn = x - fx / rate if rate != 0.0 else math.nan
+        else:
+            # φ is convex in T (its slope cos θT - slope rises with T) and dT/dθT varies
+            # little: the parabola with the curvature -sin θT dT/dθT (dT/dθT held) through
+            # the value and slope at x, its root nearest to x.
+            d = (math.cos(x) - slope) * rate
+            disc = d * d + 2.0 * math.sin(x) * rate * fx
+            if disc >= 0.0 and d != 0.0:
+                xn = x - 2.0 * fx / (d + math.copysign(math.sqrt(disc), d))
+            else:
+                xn = x - fx / d if d != 0.0 else math.nan
+        if min(lo, hi) < xn < max(lo, hi):
+            step = abs(xn - x)
+            guess = th1 + th1_rate * (xn - x)  # the entry angle's tangent
+            if not guess == guess:
+                guess = th1
+            # Converged: this step, or the next as the last two steps' (quadratic) convergence
+            # predicts it, is below the tolerance.
+            if step <= _XTOL * (1.0 + abs(x)) or (
+                step < 1e-3 * step_old and step * step * step <= 0.1 * _XTOL * step_old * step_old
+            ):
+                return xn, guess
+            step_old = step
+            x = xn
+        else:
+            x = _secant(lo, hi, f_lo, f_hi)
+            guess = th1
+            step_old = math.nan
+    return (lo if abs(f_lo) <= abs(f_hi) else hi), th1
 
 
 @njit(cache=True, error_model="numpy")
-def _entry(th_t, a0, b, on_cap, guess, width):
+def _duration_rate(th_t, th1, a0, b, on_cap):
+    """``(dT/dθT, dθ1/dθT)`` of the support path (:func:`_path`) whose slide ends at ``θT``,
+    entering the cap at ``th1``: ``T = t1 + θ1 - θT`` with ``dθ1/dθT`` from the mismatch
+    ``g(θ1, cos θT) = 0`` (implicit differentiation of :func:`_arc`); ``(-1, 0)`` where the path
+    has no free arc (``θ1`` the start's angle). NaN where ``θ1`` is another end of
+    :func:`_entry`'s bracket or the arc degenerates."""
+    cos_t = math.cos(th_t)
+    hug = math.acos(min(max(0.5 * cos_t, -1.0), 1.0))
+    start = math.atan2(b, a0) if on_cap else math.acos(min(max(a0, -1.0), 1.0))
+    if th1 == start and start < hug and th_t < start:
+        return -1.0, 0.0  # no free arc (t1 = 0): the slide from the start, T = θ1 - θT
+    if not th_t < th1 < min(hug, start):
+        return math.nan, math.nan
+    ct = math.cos(th1)
+    st = math.sin(th1)
+    rho1 = cos_t - ct
+    r0 = cos_t - a0
+    k = rho1 * ct
+    s1 = rho1 * st
+    cx2 = r0 * r0 - k * k
+    num = (ct - a0) * (r0 + rho1)  # t1 (cx + s1)
+    if rho1 <= 0.0 or k <= 0.0 or cx2 <= 0.0 or num <= 0.0:
+        return math.nan, math.nan
+    cx = math.sqrt(cx2)
+    qden = cx * rho1 + s1 * r0
+    den = cx + s1
+    if qden <= 0.0 or den <= 0.0:
+        return math.nan, math.nan
+    q = num / qden
+    ash = math.asinh(q)
+    root = math.sqrt(1.0 + q * q)
+    # Partials in θ1 (cos θT held).
+    k_a = st * (ct - rho1)
+    cx_a = -k * k_a / cx
+    s1_a = st * st + rho1 * ct
+    num_a = -2.0 * st * rho1
+    qden_a = cx_a * rho1 + cx * st + s1_a * r0
+    g_a = -k_a * ash - k * (num_a * qden - num * qden_a) / (qden * qden) / root - ct
+    t1_a = (num_a * den - num * (cx_a + s1_a)) / (den * den)
+    # Partials in C = cos θT (θ1 held).
+    cx_c = (r0 - k * ct) / cx
+    num_c = 2.0 * (ct - a0)
+    qden_c = cx_c * rho1 + cx + st * r0 + s1
+    g_c = -ct * ash - k * (num_c * qden - num * qden_c) / (qden * qden) / root
+    t1_c = (num_c * den - num * (cx_c + st)) / (den * den)
+    if g_a == 0.0:
+        return math.nan, math.nan
+    s_t = math.sin(th_t)  # dC/dθT = -sin θT
+    th1_t = g_c * s_t / g_a
+    return t1_a * th1_t - t1_c * s_t + th1_t - 1.0, th1_t
+
+
+@njit(cache=True, error_model="numpy")
+def _arc_slope(th1, cos_t, a0, b):
+    """:func:`_arc`'s mismatch ``g`` at ``th1`` and its derivative ``dg/dθ1`` (NaN where the
+    arc degenerates: no free arc, ``t1 = 0`` or ``c = 0``)."""
+    ct = math.cos(th1)
+    st = math.sin(th1)
+    rho1 = cos_t - ct
+    r0 = cos_t - a0
+    k = rho1 * ct
+    s1 = rho1 * st
+    cx2 = r0 * r0 - k * k
+    num = (ct - a0) * (r0 + rho1)  # t1 (cx + s1)
+    if rho1 <= 0.0 or k <= 0.0 or cx2 <= 0.0 or num <= 0.0:
+        return _arc(th1, cos_t, a0, b)[0], math.nan
+    cx = math.sqrt(cx2)
+    qden = cx * rho1 + s1 * r0
+    if qden <= 0.0:
+        return _arc(th1, cos_t, a0, b)[0], math.nan
+    q = num / qden
+    ash = math.asinh(q)
+    dk = st * (ct - rho1)
+    dqden = -k * dk / cx * rho1 + cx * st + (st * st + rho1 * ct) * r0
+    dq = (-2.0 * st * rho1 * qden - num * dqden) / (qden * qden)
+    return b - k * ash - st, -dk * ash - k * dq / math.sqrt(1.0 + q * q) - ct
+
+
+@njit(cache=True, error_model="numpy")
+def _entry(th_t, a0, b, on_cap, guess):
     """The entry angle ``θ1`` of the optimal path whose slide ends at ``θT`` (``th_t``):
     the root of :func:`_arc`'s mismatch in ``[θT, hi]``, ``hi`` the nearer of the tangency
-    limit ``cos θ1 = cos θT / 2`` and ``t1 = 0`` (``cos θ1 = a0``). A ``guess`` inside
-    (NaN: none) narrows the bracket first to ``guess ± width``."""
+    limit ``cos θ1 = cos θT / 2`` and ``t1 = 0`` (``cos θ1 = a0``); the bracket's end where the
+    mismatch has no sign change. The mismatch falls from ``b - sin θT > 0`` at ``θT``: Newton
+    with its analytic derivative (:func:`_arc_slope`) from ``guess`` where that is inside (NaN:
+    none; else from the secant of the ends), regula falsi where a step leaves the bracket."""
     cos_t = math.cos(th_t)
     hug = math.acos(min(max(0.5 * cos_t, -1.0), 1.0))
     start = math.atan2(b, a0) if on_cap else math.acos(min(max(a0, -1.0), 1.0))
@@ -178,56 +295,66 @@ def _entry(th_t, a0, b, on_cap, guess, width):
     lo = th_t
     if hi <= lo:
         return lo
-    f_lo = f_hi = math.nan
-    if lo < guess < hi:  # the mismatch falls from f(lo) > 0 to f(hi) < 0
-        g = _arc(guess, cos_t, a0, b)[0]
-        if g == 0.0:
-            return guess
-        if g > 0.0:
-            lo, f_lo = guess, g
-            x = guess + width
-            if x < hi:
-                g = _arc(x, cos_t, a0, b)[0]
-                if g < 0.0:
-                    hi, f_hi = x, g
-                else:
-                    lo, f_lo = x, g
-        else:
-            hi, f_hi = guess, g
-            x = guess - width
-            if x > lo:
-                g = _arc(x, cos_t, a0, b)[0]
-                if g > 0.0:
-                    lo, f_lo = x, g
-                else:
-                    hi, f_hi = x, g
-    if np.isnan(f_lo):
-        f_lo = _arc(lo, cos_t, a0, b)[0]
-        if f_lo <= 0.0:
-            return lo
-    if np.isnan(f_hi):
+    f_lo = b - math.sin(lo)  # the mismatch at θ1 = θT (no free arc)
+    if f_lo <= 0.0:
+        return lo
+    f_hi = math.nan  # evaluated where the root may be the end
+    if lo < guess < hi:
+        x, x_old, g_old = guess, lo, f_lo
+    else:
         f_hi = _arc(hi, cos_t, a0, b)[0]
         if f_hi >= 0.0:
             return hi
-    side = 0
+        # The mismatch flattens towards hi: the root of the parabola through both ends with its
+        # vertex at hi.
+        x, x_old, g_old = hi - (hi - lo) * math.sqrt(f_hi / (f_hi - f_lo)), hi, f_hi
+    step_old = math.nan
     for _ in range(_N_ROOT):
-        x = _secant(lo, hi, f_lo, f_hi)
-        fx = _arc(x, cos_t, a0, b)[0]
-        if fx == 0.0:
+        g, dg = _arc_slope(x, cos_t, a0, b)
+        if g == 0.0:
             return x
-        lo, hi, f_lo, f_hi, side = _narrow(lo, hi, f_lo, f_hi, side, x, fx)
+        if g > 0.0:
+            lo, f_lo = x, g
+        else:
+            hi, f_hi = x, g
+        # The step to the root of the parabola with the value and slope at x through the last
+        # point (Newton's where it has none).
+        xn = math.nan
+        if dg < 0.0:
+            h = x_old - x
+            cq = (g_old - g - dg * h) / (h * h)
+            disc = dg * dg - 4.0 * cq * g
+            xn = x - 2.0 * g / (dg - math.sqrt(disc)) if disc >= 0.0 else x - g / dg
+        x_old, g_old = x, g
+        if lo < xn < hi:
+            step = abs(xn - x)
+            # Converged: this step, or the next as the last two steps' (at least quadratic)
+            # convergence predicts it, is below the tolerance.
+            if step <= _XTOL * (1.0 + abs(x)) or (
+                step < 1e-3 * step_old and step * step * step <= 0.1 * _XTOL * step_old * step_old
+            ):
+                return xn
+            step_old = step
+        else:  # the step leaves the bracket: bisect it (its end first where not evaluated)
+            if np.isnan(f_hi):
+                f_hi = _arc(hi, cos_t, a0, b)[0]
+                if f_hi >= 0.0:
+                    return hi
+            xn = 0.5 * (lo + hi)
+            step_old = math.nan
         if hi - lo <= _XTOL * (1.0 + hi):
-            break
-    return lo if abs(f_lo) <= abs(f_hi) else hi
+            return lo if abs(f_lo) <= abs(f_hi) else hi
+        x = xn
+    return x
 
 
 @njit(cache=True, error_model="numpy")
-def _path(th_t, a0, b, on_cap, guess=math.nan, width=0.0):
+def _path(th_t, a0, b, on_cap, guess=math.nan):
     """The support path whose slide ends at ``θT``: ``(T, X, Y, θ1, t1, c, cx)`` with ``T`` its
-    duration and ``(X, Y)`` its displacement in the frame of ``d`` (``b >= 0``); ``guess`` and
-    ``width`` of its entry angle as in :func:`_entry`."""
+    duration and ``(X, Y)`` its displacement in the frame of ``d`` (``b >= 0``); ``guess`` of
+    its entry angle as in :func:`_entry`."""
     cos_t = math.cos(th_t)
-    th1 = _entry(th_t, a0, b, on_cap, guess, width)
+    th1 = _entry(th_t, a0, b, on_cap, guess)
     _g, k, cx, s1, t1, q = _arc(th1, cos_t, a0, b)
     r0 = cos_t - a0
     rho1 = max(cos_t - math.cos(th1), 0.0)
@@ -243,7 +370,9 @@ def _path(th_t, a0, b, on_cap, guess=math.nan, width=0.0):
 def _tau(alpha, vx, vy, dx, dy, wx, wy, r, out):
     """The last root ``τ(d)`` of the gap ``φ(d, T)`` for ``d = (cos α, sin α)`` (scaled units),
     with the stationarity residual ``F = d⊥·(S - q)`` at it. ``out`` receives the plan
-    (:data:`_PLAN` columns). Returns ``(τ, F)``."""
+    (:data:`_PLAN` columns); its entry angle (column 4) on entry, the last plan's in the same
+    buffer (a nearby direction's, mostly), is the first guess of the long path's (:func:`_entry`).
+    Returns ``(τ, F)``."""
     ca = math.cos(alpha)
     sa = math.sin(alpha)
     a0 = vx * ca + vy * sa
@@ -258,33 +387,35 @@ def _tau(alpha, vx, vy, dx, dy, wx, wy, r, out):
     on_cap = speed2 >= 1.0 - _ON_CAP
     out[1] = alpha
     out[2] = sign
-    # Branch 3: the long path (slide to θT = 0, then coast at v̄P d).
-    t2, x2, y2, th1, t1, c, cx = _path(0.0, a0, b, on_cap)
-    t3 = (dd + t2 - x2 - r) / (1.0 - e)
-    if t3 >= t2:
-        out[0], out[3], out[4], out[5], out[6], out[7], out[8] = 3.0, 0.0, th1, t1, c, cx, t3
-        return t3, sign * y2 - dp - ep * t3
     t_h = max(math.sqrt(max(1.0 - b * b, 0.0)) - a0, 0.0)
     phi_h = a0 * t_h + 0.5 * t_h * t_h + r - dd - e * t_h
-    hi = -1.0
-    if t_h < t2:
-        if phi_h <= 0.0:
-            hi, f_hi = math.asin(min(b, 1.0)), phi_h
-        elif a0 + t_h < e:
-            # φ > 0 at t_h and still falling: it may dip below zero on the slide, least where
-            # the terminal speed along d is e (cos θT = e).
-            th_min = math.acos(e)
-            t_min, x_min = _path(th_min, a0, b, on_cap)[:2]
-            if x_min + r - dd - e * t_min < 0.0:
-                hi, f_hi = th_min, x_min + r - dd - e * t_min
-    if hi >= 0.0:
-        # Branch 2: the slide ends at θT in (0, hi]; φ rises from < 0 to > 0 along θT -> 0.
-        lo = 0.0  # φ(lo) > 0 > φ(hi)
-        f_lo = (1.0 - e) * (t2 - t3)
-        th, guess, width = _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, r - dd, e, False)
-        tt, _xx, yy, th1, t1, c, cx = _path(th, a0, b, on_cap, guess, width)
-        out[0], out[3], out[4], out[5], out[6], out[7], out[8] = 2.0, th, th1, t1, c, cx, tt
-        return tt, sign * yy - dp - ep * tt
+    # φ > 0 at the cap and rising there stays positive (convex): the root is on branch 1.
+    if not (phi_h > 0.0 and a0 + t_h >= e):
+        # Branch 3: the long path (slide to θT = 0, then coast at v̄P d).
+        t2, x2, y2, th1, t1, c, cx = _path(0.0, a0, b, on_cap, out[4])
+        t3 = (dd + t2 - x2 - r) / (1.0 - e)
+        if t3 >= t2:
+            out[0], out[3], out[4], out[5], out[6], out[7], out[8] = 3.0, 0.0, th1, t1, c, cx, t3
+            return t3, sign * y2 - dp - ep * t3
+        hi = -1.0
+        if t_h < t2:
+            if phi_h <= 0.0:
+                hi, f_hi = math.asin(min(b, 1.0)), phi_h
+            elif a0 + t_h < e:
+                # φ > 0 at t_h and still falling: it may dip below zero on the slide, least
+                # where the terminal speed along d is e (cos θT = e).
+                th_min = math.acos(e)
+                t_min, x_min = _path(th_min, a0, b, on_cap)[:2]
+                if x_min + r - dd - e * t_min < 0.0:
+                    hi, f_hi = th_min, x_min + r - dd - e * t_min
+        if hi >= 0.0:
+            # Branch 2: the slide ends at θT in (0, hi]; φ rises from < 0 to > 0 along θT -> 0.
+            lo = 0.0  # φ(lo) > 0 > φ(hi)
+            f_lo = (1.0 - e) * (t2 - t3)
+            th, guess = _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, r - dd, e, False, th1)
+            tt, _xx, yy, th1, t1, c, cx = _path(th, a0, b, on_cap, guess)
+            out[0], out[3], out[4], out[5], out[6], out[7], out[8] = 2.0, th, th1, t1, c, cx, tt
+            return tt, sign * yy - dp - ep * tt
     # Branch 1: full thrust along d; the larger root of T²/2 + (a0 - e) T + r - d·Δ.
     p = a0 - e
     disc = p * p - 2.0 * (r - dd)
@@ -364,18 +495,20 @@ def _best(vx, vy, dx, dy, wx, wy, r, evader_speed, plan, scratch, scan):
         lo, hi, f_hi = base + (i_best - 1) * step, base + i_best * step, scan[i_best, 3]
         f_lo = scan[(i_best - 1) % _N_SCAN, 3]
     best, al, f = _climb(lo, hi, f_lo, f_hi, best, plan[1], scan[i_best, 3], vx, vy, dx, dy, wx,
-                         wy, r, evader_speed, plan, scratch)  # fmt: skip
+                         wy, r, evader_speed, plan, scratch, True)  # fmt: skip
     scan[_N_SCAN, 0], scan[_N_SCAN, 1], scan[_N_SCAN, 2], scan[_N_SCAN, 3] = al, best, best, f
     return best
 
 
 @njit(cache=True, error_model="numpy")
 def _climb(lo, hi, f_lo, f_hi, best, al_best, f_best, vx, vy, dx, dy, wx, wy, r, evader_speed,
-           plan, scratch):  # fmt: skip
+           plan, scratch, ties=False):  # fmt: skip
     """The local maximum of ``τ`` in ``[lo, hi]`` (stationarity residuals ``f_lo < 0 < f_hi``;
     ``dτ/dα`` has the sign of ``-F``) by Illinois on ``F``, with ``w = evader_speed · d`` where
     ``evader_speed > 0``. ``best`` (at ``al_best``, residual ``f_best``, its plan in ``plan``)
-    is kept unless beaten. Returns ``(τ, α, F)`` of the best point."""
+    is kept unless beaten; with ``ties``, also by a point whose ``τ`` is within rounding
+    (:data:`_TIE`) of it and whose residual is smaller (``τ`` is flat at its maximum: rounding
+    alone would keep an earlier point). Returns ``(τ, α, F)`` of the best point."""
     if not (f_lo < 0.0 < f_hi):
         return best, al_best, f_best
     side = 0
@@ -384,7 +517,7 @@ def _climb(lo, hi, f_lo, f_hi, best, al_best, f_best, vx, vy, dx, dy, wx, wy, r,
         if evader_speed > 0.0:
             wx, wy = evader_speed * math.cos(al), evader_speed * math.sin(al)
         t, f = _tau(al, vx, vy, dx, dy, wx, wy, r, scratch)
-        if t > best:
+        if t > best or (ties and abs(f) < abs(f_best) and t >= best - _TIE * (1.0 + best)):
             best, al_best, f_best = t, al, f
             plan[:] = scratch
         if f == 0.0 or abs(f_best) <= _STATIONARY * (1.0 + best):
@@ -410,12 +543,12 @@ def _support(a0, b, on_cap, T):
     t_h = max(math.sqrt(max(1.0 - b * b, 0.0)) - a0, 0.0)
     if T <= t_h:
         return a0 * T + 0.5 * T * T
-    t2, x2 = _path(0.0, a0, b, on_cap)[:2]
+    t2, x2, _y2, th1 = _path(0.0, a0, b, on_cap)[:4]
     if T >= t2:
         return x2 + T - t2
-    th, guess, width = _slide_root(0.0, math.asin(min(b, 1.0)), t2 - T, t_h - T, a0, b, on_cap,
-                                   -T, 0.0, True)  # fmt: skip
-    return _path(th, a0, b, on_cap, guess, width)[1]
+    th, guess = _slide_root(0.0, math.asin(min(b, 1.0)), t2 - T, t_h - T, a0, b, on_cap,
+                            -T, 0.0, True, th1)  # fmt: skip
+    return _path(th, a0, b, on_cap, guess)[1]
 
 
 @njit(cache=True, error_model="numpy")
@@ -435,15 +568,15 @@ def _first_root(a0, b, on_cap, dd, e, r):
     if e - a0 <= t_h:  # φ least on the first branch
         return small if disc > 0.0 else math.inf
     th_min = math.acos(e)  # C = cos θT = e on the slide
-    t_min, x_min = _path(th_min, a0, b, on_cap)[:2]
+    t_min, x_min, _y_min, th1 = _path(th_min, a0, b, on_cap)[:4]
     if x_min + c0 - e * t_min >= 0.0:
         return math.inf
     if disc > 0.0 and small <= t_h:
         return small
     phi_h = a0 * t_h + 0.5 * t_h * t_h + c0 - e * t_h
-    th, guess, width = _slide_root(math.asin(min(b, 1.0)), th_min, phi_h, x_min + c0 - e * t_min,
-                                   a0, b, on_cap, c0, e, False)  # fmt: skip
-    return _path(th, a0, b, on_cap, guess, width)[0]
+    th, guess = _slide_root(math.asin(min(b, 1.0)), th_min, phi_h, x_min + c0 - e * t_min,
+                            a0, b, on_cap, c0, e, False, th1)  # fmt: skip
+    return _path(th, a0, b, on_cap, guess)[0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -583,7 +716,7 @@ def _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r, scratch, grid,
     level, j = _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
     if j >= 0:
         al_end, f_end = grid[j, 0], grid[j, 3]
-    trial = np.empty(_PLAN)
+    trial = np.zeros(_PLAN)
     delta = step
     n_old = int(links[0])
     fresh = np.empty(len(links) if n_old >= 0 else 0)
@@ -661,7 +794,7 @@ def _value(vx, vy, dx, dy, e_speed, r, plan, scratch, scan, starts, grid, links)
     if math.cos(heading) * dx + math.sin(heading) * dy > r:
         return best, heading
     # The bound max_d τ(d) is the value if its own line is met no sooner.
-    trial = np.empty(_PLAN)
+    trial = np.zeros(_PLAN)
     wx, wy = e_speed * math.cos(heading), e_speed * math.sin(heading)
     links[0] = -1.0  # chains of headings far apart are not kept
     value = _first_contact(vx, vy, dx, dy, wx, wy, r, -math.inf, trial, scratch, scan, starts, grid,
@@ -757,6 +890,7 @@ def _best_rows(x, w, r, evader_speed, times, plans, heading, lo_row, hi_row):
             heading[i] = plans[i, 1]
             continue
         vx, vy = x[i, 2], x[i, 3]
+        scratch[:] = 0.0  # its entry angle seeds the next path's (_tau): none from another row
         if evader_speed > 0.0:
             times[i], heading[i] = _value(
                 vx, vy, dx, dy, evader_speed, r, plans[i], scratch, scan, starts, grid, links
