@@ -95,12 +95,21 @@ _PLAN = 9
 
 
 @njit(cache=True, error_model="numpy")
+def _asinh(q, root):
+    """``asinh(q)`` for ``q >= 0`` given ``root = sqrt(1 + q²)``: ``log(q + root)`` where that
+    is exact to rounding (``0.5 <= q <= 1e150``; it takes half ``asinh``'s time)."""
+    if 0.5 <= q <= 1e150:
+        return math.log(q + root)
+    return math.asinh(q)
+
+
+@njit(cache=True, error_model="numpy")
 def _arc(th1, cos_t, a0, b):
     """The free arc that meets the cap tangentially at angle ``th1`` with Hamiltonian ``cos_t``.
 
-    Returns ``(g, k, cx, s1, t1, q)``: ``g`` the mismatch of its velocity's second component at
-    the cap (zero on the optimal arc), ``k = -c``, the costate's ``cx``, ``s1 = cx - t1``, the
-    arc's duration and ``q`` (``asinh(q) = asinh(cx/k) - asinh(s1/k)``)."""
+    Returns ``(g, k, cx, s1, t1, q, asinh(q))``: ``g`` the mismatch of its velocity's second
+    component at the cap (zero on the optimal arc), ``k = -c``, the costate's ``cx``,
+    ``s1 = cx - t1``, the arc's duration and ``q`` (``asinh(q) = asinh(cx/k) - asinh(s1/k)``)."""
     ct = math.cos(th1)
     st = math.sin(th1)
     rho1 = max(cos_t - ct, 0.0)
@@ -114,11 +123,11 @@ def _arc(th1, cos_t, a0, b):
     qden = cx * rho1 + s1 * r0
     if k > 0.0 and qden > 0.0:
         q = t1 * den / qden
-        drop = k * math.asinh(q)
+        ash = _asinh(q, math.sqrt(1.0 + q * q))
     else:
         q = 0.0
-        drop = 0.0
-    return b - drop - st, k, cx, s1, t1, q
+        ash = 0.0
+    return b - k * ash - st, k, cx, s1, t1, q, ash
 
 
 @njit(cache=True, error_model="numpy")
@@ -155,8 +164,9 @@ def _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, offset, slope, by_time, guess
 
     Newton on ``θT``: the support's rate in the horizon is the terminal speed along ``d``
     (``dX/dT = cos θT``), so the gap's derivative is ``(cos θT - slope) dT/dθT`` with
-    ``dT/dθT`` from :func:`_duration_rate`; Illinois regula falsi where a step leaves the
-    bracket or the rate is not defined."""
+    ``dT/dθT`` from :func:`_duration_rate`, and its curvature about ``-sin θT dT/dθT`` (the
+    step goes to the nearer root of that parabola); Illinois regula falsi where a step leaves
+    the bracket or the rate is not defined. Converged as in :func:`_entry`."""
     side = 0
     x = _secant(lo, hi, f_lo, f_hi)
     step_old = math.nan
@@ -231,8 +241,8 @@ def _duration_rate(th_t, th1, a0, b, on_cap):
     if qden <= 0.0 or den <= 0.0:
         return math.nan, math.nan
     q = num / qden
-    ash = math.asinh(q)
     root = math.sqrt(1.0 + q * q)
+    ash = _asinh(q, root)
     # Partials in θ1 (cos θT held).
     k_a = st * (ct - rho1)
     cx_a = -k * k_a / cx
@@ -273,11 +283,12 @@ def _arc_slope(th1, cos_t, a0, b):
     if qden <= 0.0:
         return _arc(th1, cos_t, a0, b)[0], math.nan
     q = num / qden
-    ash = math.asinh(q)
+    root = math.sqrt(1.0 + q * q)
+    ash = _asinh(q, root)
     dk = st * (ct - rho1)
     dqden = -k * dk / cx * rho1 + cx * st + (st * st + rho1 * ct) * r0
     dq = (-2.0 * st * rho1 * qden - num * dqden) / (qden * qden)
-    return b - k * ash - st, -dk * ash - k * dq / math.sqrt(1.0 + q * q) - ct
+    return b - k * ash - st, -dk * ash - k * dq / root - ct
 
 
 @njit(cache=True, error_model="numpy")
@@ -285,9 +296,12 @@ def _entry(th_t, a0, b, on_cap, guess):
     """The entry angle ``θ1`` of the optimal path whose slide ends at ``θT`` (``th_t``):
     the root of :func:`_arc`'s mismatch in ``[θT, hi]``, ``hi`` the nearer of the tangency
     limit ``cos θ1 = cos θT / 2`` and ``t1 = 0`` (``cos θ1 = a0``); the bracket's end where the
-    mismatch has no sign change. The mismatch falls from ``b - sin θT > 0`` at ``θT``: Newton
-    with its analytic derivative (:func:`_arc_slope`) from ``guess`` where that is inside (NaN:
-    none; else from the secant of the ends), regula falsi where a step leaves the bracket."""
+    mismatch has no sign change. The mismatch falls from ``b - sin θT > 0`` at ``θT`` and
+    flattens towards ``hi``: from ``guess`` where that is inside (NaN: none), else from the root
+    of the parabola through both ends with its vertex at ``hi``, Newton steps with the analytic
+    slope (:func:`_arc_slope`) and the curvature of the last two points (to the nearer root of
+    that parabola), bisection where a step leaves the bracket; converged when a step, or the
+    next one as the last two predict it, is below :data:`_XTOL`."""
     cos_t = math.cos(th_t)
     hug = math.acos(min(max(0.5 * cos_t, -1.0), 1.0))
     start = math.atan2(b, a0) if on_cap else math.acos(min(max(a0, -1.0), 1.0))
@@ -355,10 +369,9 @@ def _path(th_t, a0, b, on_cap, guess=math.nan):
     its entry angle as in :func:`_entry`."""
     cos_t = math.cos(th_t)
     th1 = _entry(th_t, a0, b, on_cap, guess)
-    _g, k, cx, s1, t1, q = _arc(th1, cos_t, a0, b)
+    _g, k, cx, s1, t1, _q, ash = _arc(th1, cos_t, a0, b)
     r0 = cos_t - a0
     rho1 = max(cos_t - math.cos(th1), 0.0)
-    ash = math.asinh(q)
     x = cos_t * t1 - 0.5 * (cx * r0 - s1 * rho1) - 0.5 * k * k * ash
     y = b * t1 - k * (r0 - rho1 - s1 * ash)
     x += math.sin(th1) - math.sin(th_t)
