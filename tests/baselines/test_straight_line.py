@@ -324,3 +324,51 @@ def test_the_feedback_grid_is_above_the_straight_line_value():
     lower, upper = np.atleast_1d(fv.lower)[smooth], np.atleast_1d(fv.upper)[smooth]
     assert np.all(upper + (upper - lower) >= exact[smooth])
     assert np.mean(upper >= exact[smooth]) > 0.95
+
+
+def test_a_row_is_solved_alike_alone_and_in_a_batch():
+    """Each row's roots start from guesses of its own earlier paths only: a state's value,
+    heading and plan are the same, to the bit, alone and in a batch shared over threads (the
+    sample holds folds, flybys and tail chases)."""
+    from pe_env import core
+
+    p = GameParams()
+    rng = np.random.default_rng(13)
+    x = core.sample_initial_states(rng, p, 300)
+    speed = p.pursuer_max_speed * np.where(rng.random(300) < 0.3, 1.0, np.sqrt(rng.random(300)))
+    angle = rng.uniform(-np.pi, np.pi, 300)
+    x[:, 2:4] = speed[:, None] * np.stack([np.cos(angle), np.sin(angle)], 1)
+    batch = straight_line_value(x, p)
+    turn = np.angle(np.exp(1j * (batch.evader_heading - batch.direction)))
+    assert np.any(np.abs(turn) > 1e-9)  # folds among them
+    for i in range(len(x)):
+        alone = straight_line_value(x[i], p)
+        assert alone.capture_time == batch.capture_time[i]
+        assert alone.evader_heading == batch.evader_heading[i]
+        assert np.array_equal(alone.plan[0], batch.plan[i])
+
+
+def test_the_slide_duration_rate_is_its_derivative():
+    """The slide's end is found by Newton with ``dT/dθT`` from the implicit derivative of the
+    entry angle's equation: it matches central differences of the path's duration, and the
+    support grows at the terminal speed along ``d`` (``dX = cos θT dT``)."""
+    from baselines import straight_line as sl
+
+    rng = np.random.default_rng(14)
+    checked = 0
+    for _ in range(2000):
+        speed = 1.0 if rng.random() < 0.3 else np.sqrt(rng.random())
+        beta = rng.uniform(0.0, np.pi)
+        a0, b = speed * np.cos(beta), speed * np.sin(beta)
+        on_cap = speed >= 1.0 - 1e-12
+        th_t = rng.uniform(0.0, 1.2)
+        rate, _ = sl._duration_rate(th_t, sl._path(th_t, a0, b, on_cap)[3], a0, b, on_cap)
+        if not np.isfinite(rate):
+            continue
+        h = 1e-6
+        hi, lo = sl._path(th_t + h, a0, b, on_cap), sl._path(th_t - h, a0, b, on_cap)
+        dt = (hi[0] - lo[0]) / (2.0 * h)
+        assert abs(dt - rate) <= 1e-7 * (1.0 + abs(rate))
+        assert abs((hi[1] - lo[1]) / (2.0 * h) - np.cos(th_t) * dt) <= 1e-7 * (1.0 + abs(dt))
+        checked += 1
+    assert checked > 500
