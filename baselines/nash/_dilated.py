@@ -32,10 +32,10 @@ from baselines.nash._constants import (
 )
 from baselines.nash._searches import (
     contact_objective,
-    dilated_terms,
     entry_exit,
     fn,
     illinois,
+    objective,
     refine_extremum,
 )
 
@@ -55,6 +55,10 @@ GOLDEN_ITER = 26
 LATE = 1.25
 N_GRID = N_DILATED + 14
 _BASE = -PI + (TWO_PI / N_DILATED) * (np.arange(N_DILATED) + 0.5)
+# Their cosines and sines, by the libm calls the kernels' math.cos and math.sin make (so the
+# grid's saturated terms are those of computing them per state).
+_BASE_COS = np.array([math.cos(t) for t in _BASE])
+_BASE_SIN = np.array([math.sin(t) for t in _BASE])
 EVADER_GRID = -PI + (TWO_PI / N_EVADER_GRID) * (np.arange(N_EVADER_GRID) + 0.5)
 ZOOM_OFFS = np.linspace(-1.0, 1.0, 9)
 _GOLD = 0.5 * (math.sqrt(5.0) - 1.0)
@@ -64,58 +68,78 @@ _GOLD = 0.5 * (math.sqrt(5.0) - 1.0)
 def thrust_grid(p, grid):
     """The thrust headings the dilated first contact scans, sorted, with their cyclic
     neighbours and the saturated terms there, into ``grid`` (``(9, N_GRID)``: θ, θ_prev, θ_next,
-    Ox, Oy, px, py, t_θ). Uniform headings, and extra ones round the two perpendiculars to v:
-    near the cap t_θ changes fast there (on the cap it has a kink, with a plateau of identical
-    coasting trajectories on the outward side), at ψ⊥ + w {0, ±1, ±3, ±10},
-    ``w = sqrt(1 - |v|²)`` clipped to ``[1e-4, step/4]``."""
+    Ox, Oy, px, py, t_θ, and a scratch row). Uniform headings, and extra ones round the two
+    perpendiculars to v: near the cap t_θ changes fast there (on the cap it has a kink, with a
+    plateau of identical coasting trajectories on the outward side), at ψ⊥ + w {0, ±1, ±3, ±10},
+    ``w = sqrt(1 - |v|²)`` clipped to ``[1e-4, step/4]``. The extra headings are sorted and
+    merged into the uniform ones (whose cosines and sines are tabulated)."""
     dx, dy, vx, vy = p[0], p[1], p[2], p[3]
     step = TWO_PI / N_DILATED
     w = min(max(math.sqrt(cap_spare(vx, vy)), 1e-4), 0.25 * step)
     psi = math.atan2(vy, vx)
     th = grid[0]
-    for k in range(N_DILATED):
-        th[k] = _BASE[k]
-    q = N_DILATED
+    extra = grid[8]
+    n_extra = N_GRID - N_DILATED
+    q = 0
     for side in range(2):
         perp = psi + (0.5 * PI if side == 0 else -0.5 * PI)
         for o in range(7):
-            th[q] = wrap(perp + w * KINK_OFFS[o])
+            x = wrap(perp + w * KINK_OFFS[o])
+            j = q
+            while j > 0 and extra[j - 1] > x:
+                extra[j] = extra[j - 1]
+                j -= 1
+            extra[j] = x
             q += 1
-    th[:] = np.sort(th)
     n = N_GRID
+    i_base = 0
+    i_extra = 0
     for k in range(n):
-        grid[1, k] = th[k - 1] - TWO_PI if k == 0 else th[k - 1]
-        grid[2, k] = th[0] + TWO_PI if k == n - 1 else th[k + 1]
-        ox, oy, px, py, tcap = sat_terms(dx, dy, vx, vy, math.cos(th[k]), math.sin(th[k]))
+        if i_extra < n_extra and (i_base >= N_DILATED or extra[i_extra] < _BASE[i_base]):
+            t = extra[i_extra]
+            c = math.cos(t)
+            s = math.sin(t)
+            i_extra += 1
+        else:
+            t = _BASE[i_base]
+            c = _BASE_COS[i_base]
+            s = _BASE_SIN[i_base]
+            i_base += 1
+        th[k] = t
+        ox, oy, px, py, tcap = sat_terms(dx, dy, vx, vy, c, s)
         grid[3, k] = ox
         grid[4, k] = oy
         grid[5, k] = px
         grid[6, k] = py
         grid[7, k] = tcap
+    for k in range(n):
+        grid[1, k] = th[k - 1] - TWO_PI if k == 0 else th[k - 1]
+        grid[2, k] = th[0] + TWO_PI if k == n - 1 else th[k + 1]
 
 
 @njit(cache=True, error_model="numpy")
-def golden_min(fid, p, lo, hi, n_iter):
-    """Golden-section minimum of ``fn(fid, ·, p)`` on ``[lo, hi]``: ``(x, f)``, the best point
-    evaluated (a minimum at a kink or at an end of the bracket is found too)."""
+def golden_min(p, lo, hi, n_iter):
+    """Golden-section minimum of the objective (:func:`baselines.nash._searches.objective`'s G)
+    on ``[lo, hi]``: ``(x, G_valid)`` of the best point evaluated (a minimum at a kink or at an
+    end of the bracket is found too)."""
     x1 = hi - _GOLD * (hi - lo)
     x2 = lo + _GOLD * (hi - lo)
-    f1 = fn(fid, x1, p)
-    f2 = fn(fid, x2, p)
+    f1, v1 = objective(p, x1)
+    f2, v2 = objective(p, x2)
     for _ in range(n_iter):
         if f1 <= f2:
             hi = x2
             xn = hi - _GOLD * (hi - lo)
-            fnew = fn(fid, xn, p)
-            x2, f2, x1, f1 = x1, f1, xn, fnew
+            fnew, vnew = objective(p, xn)
+            x2, f2, v2, x1, f1, v1 = x1, f1, v1, xn, fnew, vnew
         else:
             lo = x1
             xn = lo + _GOLD * (hi - lo)
-            fnew = fn(fid, xn, p)
-            x2, f2, x1, f1 = xn, fnew, x2, f2
+            fnew, vnew = objective(p, xn)
+            x2, f2, v2, x1, f1, v1 = xn, fnew, vnew, x2, f2, v2
     if f1 <= f2:
-        return x1, f1
-    return x2, f2
+        return x1, v1
+    return x2, v2
 
 
 @njit(cache=True, error_model="numpy")
@@ -134,13 +158,6 @@ def _interval_end(p, inner, outer):
     if fn(F_R_MARGIN, root, p) >= 0.0:
         return root
     return inner + (root - inner) * (1.0 - 1e-6)
-
-
-@njit(cache=True, error_model="numpy")
-def _objective_valid(p, theta):
-    chi, s_lo, s_hi, tcap = dilated_terms(p, theta)
-    g, inside, late = contact_objective(chi, s_lo, s_hi, tcap, p[P_R])
-    return g if (inside and late) else INF
 
 
 @njit(cache=True, error_model="numpy")
@@ -181,8 +198,7 @@ def sat_contact_dilated(p, grid, below, work):
         if inside[k] and g[k] <= g[km] and g[k] <= g[kp] and g[k] <= cut:
             lo = th_prev[k] if inside[km] else _interval_end(p, th[k], th_prev[k])
             hi = th_next[k] if inside[kp] else _interval_end(p, th[k], th_next[k])
-            x, _ = golden_min(F_OBJECTIVE, p, lo, hi, GOLDEN_ITER)
-            f = _objective_valid(p, x)
+            x, f = golden_min(p, lo, hi, GOLDEN_ITER)
             if f <= b_min:
                 b_min, b_x = f, x
     # Narrow intervals between two samples outside: round a zero of chi, then round a local
@@ -212,8 +228,7 @@ def sat_contact_dilated(p, grid, below, work):
                 continue
             lo = _interval_end(p, z, a)
             hi = _interval_end(p, z, b)
-            x, _ = golden_min(F_OBJECTIVE, p, lo, hi, GOLDEN_ITER)
-            f = _objective_valid(p, x)
+            x, f = golden_min(p, lo, hi, GOLDEN_ITER)
             if f <= b_min:
                 b_min, b_x = f, x
     if b_min < best_t:

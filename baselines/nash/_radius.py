@@ -66,7 +66,9 @@ def search_one(p, seed_the, grid, work, roots):
     :data:`ZOOM_LEVELS` levels. From the third level on, a best sample with one neighbour far
     below it (a jump of T: at a fold the supremum is the one-sided limit) is handed to a search
     onto the jump from the high side (:data:`BISECT_POINTS` headings a step, the leading run
-    over which T rises kept, :data:`BISECT_STEPS` steps). Returns ``(V, θE, θP, case)``.
+    over which T rises kept, :data:`BISECT_STEPS` steps). The centre of a level is the best
+    heading so far, whose contact is known from the level before (or the grid): it is not
+    computed again. Returns ``(V, θE, θP, case)``.
     """
     tmax = 1.0 + min(math.hypot(p[2], p[3]), 1.0)
     thrust_grid(p, grid)
@@ -97,11 +99,19 @@ def search_one(p, seed_the, grid, work, roots):
         ):
             cand[k] = t[k]
     order = np.argsort(-cand, kind="mergesort")
+    # The contact of each seed's own heading, where known (a grid sample): the centre of its
+    # first zoom level, and of every level after one that kept it.
+    k_t = np.empty(N_ZOOM_SEEDS + 1)
+    k_c = np.ones(N_ZOOM_SEEDS + 1, dtype=np.int64)
+    k_p = np.zeros(N_ZOOM_SEEDS + 1)
+    known = np.zeros(N_ZOOM_SEEDS + 1, dtype=np.bool_)
     for q in range(N_ZOOM_SEEDS):
         k = order[q]
         if cand[k] > -INF:
             s_the[n_seed] = EVADER_GRID[k]
             s_val[n_seed] = t[k]
+            k_t[n_seed], k_c[n_seed], k_p[n_seed] = t[k], tc[k], tp[k]
+            known[n_seed] = True
             n_seed += 1
     s_the[n_seed] = seed_the
     s_val[n_seed] = -INF
@@ -119,7 +129,11 @@ def search_one(p, seed_the, grid, work, roots):
             c0 = s_the[s]
             jb = 0
             for q in range(9):
-                tz[q], cz[q], pz[q] = _line(p, c0 + h * ZOOM_OFFS[q], tmax, grid, work, roots)
+                # The centre (offset 0: the heading c0 itself) is known after the first level.
+                if q == 4 and known[s] and c0 != 0.0:
+                    tz[q], cz[q], pz[q] = k_t[s], k_c[s], k_p[s]
+                else:
+                    tz[q], cz[q], pz[q] = _line(p, c0 + h * ZOOM_OFFS[q], tmax, grid, work, roots)
                 if tz[q] > tz[jb]:
                     jb = q
             xj = c0 + h * ZOOM_OFFS[jb]
@@ -137,6 +151,10 @@ def search_one(p, seed_the, grid, work, roots):
             gain = cand_t - s_val[s]
             if cand_t > s_val[s]:
                 s_val[s], s_the[s], s_case[s], s_thp[s] = cand_t, cand_the, cand_c, cand_p
+                k_t[s], k_c[s], k_p[s] = cand_t, cand_c, cand_p
+            else:
+                k_t[s], k_c[s], k_p[s] = tz[4], cz[4], pz[4]
+            known[s] = True
             h = h / 4.0
             # Converged on a smooth maximum: no gain, and the best sample's neighbours lie close
             # below it (next to a jump one of them is far below, and the zoom goes on).

@@ -99,15 +99,14 @@ def fn(fid, x, p):
     if fid == F_CROSS:
         chi, _, _ = cross_terms(p, x)
         return chi
-    chi, s_lo, s_hi, tcap = dilated_terms(p, x)
-    if fid == F_CHI:
-        return chi
-    if fid == F_ABS_CHI:
-        return abs(chi)
-    if fid == F_R_MARGIN:
+    if fid == F_CHI or fid == F_ABS_CHI or fid == F_R_MARGIN:
+        chi, _, _, _ = dilated_terms(p, x)
+        if fid == F_CHI:
+            return chi
+        if fid == F_ABS_CHI:
+            return abs(chi)
         return p[P_R] - abs(chi)
-    g, _, _ = contact_objective(chi, s_lo, s_hi, tcap, p[P_R])
-    return g
+    return objective(p, x)[0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -145,6 +144,16 @@ def contact_objective(chi, s_lo, s_hi, tcap, r):
     late = s_hi >= tcap
     g = max(s_lo, tcap) if late else 2.0 * tcap - s_hi
     return (g if inside else INF), inside, late
+
+
+@njit(cache=True, error_model="numpy")
+def objective(p, theta):
+    """``(G, G_valid)`` of the coasting trajectory θ against the evader line in ``p``: the
+    :func:`contact_objective` G, and G where it is a capture (inside the r-disk and ``late``),
+    ``inf`` elsewhere."""
+    chi, s_lo, s_hi, tcap = dilated_terms(p, theta)
+    g, inside, late = contact_objective(chi, s_lo, s_hi, tcap, p[P_R])
+    return g, (g if (inside and late) else INF)
 
 
 @njit(cache=True, error_model="numpy")

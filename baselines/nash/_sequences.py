@@ -97,32 +97,33 @@ def _refine_top(p, phi, br, tau, ok, n, per, j):
     plateau = abs(f0 - f1) <= tol and abs(f2 - f1) <= tol
     ok_here = interior and not plateau
     p[P_BR] = br[j]
-    num = (x1 - x0) ** 2 * (f1 - f2) - (x1 - x2) ** 2 * (f1 - f0)
-    den = (x1 - x0) * (f1 - f2) - (x1 - x2) * (f1 - f0)
-    xv = x1 - 0.5 * num / den if den != 0.0 else NAN
-    lo, hi = min(x0, x2), max(x0, x2)
-    xv = min(max(xv, lo), hi) if math.isfinite(xv) else x1
-    h = 0.05 * (hi - lo)
-    for _ in range(2):
-        c = min(max(xv, lo + h), hi - h)
-        g0 = fn(F_SEQ_TAU, c - h, p)
-        g1 = fn(F_SEQ_TAU, c, p)
-        g2 = fn(F_SEQ_TAU, c + h, p)
-        d2 = g0 - 2.0 * g1 + g2
-        st = 0.5 * h * (g0 - g2) / d2 if d2 < 0.0 else 0.0
-        if not math.isfinite(st):
-            st = 0.0
-        st = min(max(st, -h), h)
-        xv = min(max(c + st, lo), hi)
-        h = h * 0.02
-    is_stat, _ = stationary(F_SEQ_TAU, p, xv, 1e-6 * (hi - lo))
     # A best sample that ends its run (the next sample is invalid): the maximum can lie between
     # it and the end of validity; a lone valid sample (a component narrower than two grid
     # steps) is searched between both ends of validity.
     valid_m = same_m and ok[jm]
     valid_p = same_p and ok[jp]
     run_end = (valid_m != valid_p) or (not valid_m and not valid_p and same_m and same_p)
-    if run_end:
+    if not run_end:
+        num = (x1 - x0) ** 2 * (f1 - f2) - (x1 - x2) ** 2 * (f1 - f0)
+        den = (x1 - x0) * (f1 - f2) - (x1 - x2) * (f1 - f0)
+        xv = x1 - 0.5 * num / den if den != 0.0 else NAN
+        lo, hi = min(x0, x2), max(x0, x2)
+        xv = min(max(xv, lo), hi) if math.isfinite(xv) else x1
+        h = 0.05 * (hi - lo)
+        for _ in range(2):
+            c = min(max(xv, lo + h), hi - h)
+            g0 = fn(F_SEQ_TAU, c - h, p)
+            g1 = fn(F_SEQ_TAU, c, p)
+            g2 = fn(F_SEQ_TAU, c + h, p)
+            d2 = g0 - 2.0 * g1 + g2
+            st = 0.5 * h * (g0 - g2) / d2 if d2 < 0.0 else 0.0
+            if not math.isfinite(st):
+                st = 0.0
+            st = min(max(st, -h), h)
+            xv = min(max(c + st, lo), hi)
+            h = h * 0.02
+        is_stat, _ = stationary(F_SEQ_TAU, p, xv, 1e-6 * (hi - lo))
+    else:
         # Most such maxima are smooth and within a grid step of the sample (a narrow component,
         # typical of a slow evader): a local parabolic ascent settles them.
         gap = min(abs(x1 - x0), abs(x2 - x1))

@@ -111,14 +111,17 @@ def make_workspace():
 @njit(cache=True, error_model="numpy")
 def uniform_grid(dx, dy, vx, vy, e, r, ws):
     """The saturated part of Z on one uniform grid of thrust headings (the first tier), into the
-    workspace; whether the grid can be trusted: the valid samples of the larger root form at
-    most one run, the support function has no dip to zero between samples (a component narrower
-    than the grid) and the pursuer is not within 1% of its cap."""
-    comps, sq, _, _, p, sup = ws
+    workspace; whether the grid can be trusted: the pursuer is not within 1% of its cap (checked
+    first: such a state leaves the workspace unfilled), the valid samples of the larger root
+    form at most one run and the support function has no dip to zero between samples (a
+    component narrower than the grid)."""
+    comps, sq, _, roots, p, sup = ws
     c_th, c_o, c_p, c_tcap, _ = comps
     phi, br, tau, _, ok, lo, hi, _, _, _ = sq
     k = N_UNIFORM
     set_state(p, dx, dy, vx, vy, e, r)
+    if 1.0 - (vx * vx + vy * vy) < NEAR_CAP:
+        return False
     a2 = 1.0 - e * e
     for j in range(k):
         ox, oy, px, py, tcap = sat_terms(dx, dy, vx, vy, UNI_COS[j], UNI_SIN[j])
@@ -145,8 +148,6 @@ def uniform_grid(dx, dy, vx, vy, e, r, ws):
     lo[1] = UNI_TH[0]
     hi[0] = UNI_TH[0] + TWO_PI
     hi[1] = UNI_TH[0] + TWO_PI
-    if 1.0 - (vx * vx + vy * vy) < NEAR_CAP:
-        return False
     starts = 0
     for j in range(k):
         if ok[0, j] and not ok[0, j - 1]:
@@ -156,8 +157,10 @@ def uniform_grid(dx, dy, vx, vy, e, r, ws):
     for j in range(k):
         jm, jp = (j - 1) % k, (j + 1) % k
         if sup[j] > 0.0 and sup[j] <= sup[jm] and sup[j] <= sup[jp]:
-            # The first three samples of the search are the dip and its grid neighbours.
-            f3 = np.array([sup[jm], sup[j], sup[jp]])
+            # The first three samples of the search are the dip and its grid neighbours (held
+            # in the quartics' scratch, unused here).
+            f3 = roots[:3]
+            f3[0], f3[1], f3[2] = sup[jm], sup[j], sup[jp]
             _, low = refine_extremum(
                 F_SUPPORT, p, UNI_TH[j] - UNI_STEP, UNI_TH[j] + UNI_STEP, False, 3, 2, f3
             )

@@ -622,6 +622,36 @@ def test_dilated_intercept_time_is_the_brute_force_first_hit():
         np.testing.assert_allclose(intercept_time(x, th, params), ref, rtol=1e-7)
 
 
+def test_dilated_thrust_grid_is_the_sorted_union_of_its_headings():
+    """The dilated first contact's heading grid (uniform headings with tabulated cosines, the
+    extra ones round the perpendiculars to v merged in) is the sorted union of both, its
+    saturated terms those of each heading's own cosine and sine, bit for bit."""
+    from baselines.nash import _closed_form, _dilated, _radius
+    from baselines.nash._constants import KINK_OFFS, PI, TWO_PI
+
+    rng = np.random.default_rng(8)
+    speeds = np.concatenate([rng.uniform(0, 1, 20), 1.0 - 10.0 ** rng.uniform(-12, -1, 20), [1.0]])
+    for speed in speeds:
+        ang = rng.uniform(-np.pi, np.pi)
+        vx, vy = speed * math.cos(ang), speed * math.sin(ang)
+        dx, dy = rng.uniform(-1, 1, 2)
+        grid, _, _, p = _radius.make_radius_workspace()
+        p[:6] = dx, dy, vx, vy, 0.3, 0.05
+        _dilated.thrust_grid(p, grid)
+        w = min(max(math.sqrt(max(1.0 - (vx * vx + vy * vy), 0.0)), 1e-4), 0.25 * TWO_PI / 64)
+        psi = math.atan2(vy, vx)
+        extra = [
+            _closed_form.wrap(psi + side * 0.5 * PI + w * o) for side in (1, -1) for o in KINK_OFFS
+        ]
+        heads = np.sort(np.concatenate([-np.pi + TWO_PI / 64 * (np.arange(64) + 0.5), extra]))
+        np.testing.assert_array_equal(grid[0], heads)
+        np.testing.assert_array_equal(grid[1], np.roll(heads, 1) - TWO_PI * (np.arange(78) == 0))
+        np.testing.assert_array_equal(grid[2], np.roll(heads, -1) + TWO_PI * (np.arange(78) == 77))
+        for k, t in enumerate(heads):
+            terms = _closed_form.sat_terms(dx, dy, vx, vy, math.cos(t), math.sin(t))
+            np.testing.assert_array_equal(grid[3:8, k], terms)
+
+
 def test_brute_force_radius_is_the_definition():
     """The reference's first hit with a radius (polygon distance, branch and bound) against the
     definition evaluated naively: the first time on a fine grid at which some bang-coast
