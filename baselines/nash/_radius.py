@@ -129,7 +129,8 @@ def search_one(p, seed_the, grid, work, roots):
             c0 = s_the[s]
             jb = 0
             for q in range(9):
-                # The centre (offset 0: the heading c0 itself) is known after the first level.
+                # The centre (offset 0: the heading c0 itself) is known, from the grid or the
+                # level before.
                 if q == 4 and known[s] and c0 != 0.0:
                     tz[q], cz[q], pz[q] = k_t[s], k_c[s], k_p[s]
                 else:
