@@ -86,9 +86,10 @@ point capture): not in :data:`SUITE`."""
 
 LEARNED = "learned (PPO)"
 LEARNED_EVADER = (
-    Path(__file__).resolve().parent.parent / "training" / "pretrained" / "evader_ppo.zip"
+    Path(__file__).resolve().parent.parent / "training" / "pretrained" / "v0" / "evader_ppo.zip"
 )
-"""The shipped PPO evader, the suite's learned member (``training/pretrained``)."""
+"""The suite's learned member: the PPO evader trained in the ``-v0`` game (capture radius 0.1),
+``training/pretrained/v0``, which the tables of ``docs/closed_loop.md`` were measured with."""
 
 
 def _learned_evader() -> Policy:
@@ -138,8 +139,8 @@ def evader_suite(
     * "side-step": :class:`SideStepEvader`, which holds
       :func:`baselines.guarantee.evasion_margin` (escapes every pursuer measured below the
       side-step radius ``v̄E²/(2 āP)``);
-    * :data:`LEARNED` (only where ``training/pretrained/evader_ppo.zip`` exists): the shipped PPO
-      evader, deterministic.
+    * :data:`LEARNED` (only where ``training/pretrained/v0/evader_ppo.zip`` exists): the PPO
+      evader trained at radius 0.1, deterministic.
     """
     n = len(states)
     point = params.replace(capture_radius=0.0)

@@ -18,8 +18,9 @@ Nash open loop scores ``T / V_r`` about 1), and ``W``, the feedback game's value
 grid's midpoint in the default game; its lower bound where only bounds are known, counted in
 the ``W`` column of ``results.csv``). A game not captured within ``--max-time`` is a miss: the
 capture rate counts it and the ratio statistics are over the captured games (a miss has no
-finite ratio; ``max T/V_r`` is then ``∞``). The shipped PPO agents (``training/pretrained``) were
-trained in the previous default game, capture radius 0.1.
+finite ratio; ``max T/V_r`` is then ``∞``). Of the shipped PPO agents (``training/pretrained``)
+the pursuer was trained in the previous default game, capture radius 0.1, the evader in the
+default game (kick-started from the expert evader, :mod:`training.imitation`).
 
 Writes to ``--out``: ``results.md`` (the table printed), ``results.csv`` (one row per pair and
 state), ``ratio_hist.png`` and ``trajectories.png`` (sample games of the first pair with the
@@ -60,7 +61,10 @@ DEFAULT_PAIRS = (
     f"{PRETRAINED / 'pursuer_ppo.zip'}:paper_open_loop",
     "guidance:paper_open_loop",
     "paper_open_loop:paper_open_loop",
+    f"{PRETRAINED / 'pursuer_ppo.zip'}:expert",
+    f"expert:{PRETRAINED / 'evader_ppo.zip'}",
     f"paper_replanned:{PRETRAINED / 'evader_ppo.zip'}",
+    "expert:expert",
     "paper_replanned:paper_open_loop",
 )
 # The opponents a policy given alone (``--pursuers X`` without ``--evaders``, or the converse)
@@ -498,7 +502,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{args.n_states} states, seed {args.seed}, dt {args.dt}, max_time {args.max_time} s; "
         "V_r: the straight-line value at the evaluation's capture radius; W: the feedback "
         f"value (baselines.truth.game_value; sources per radius: {sources}); ratios over the "
-        "captured games. The shipped PPO agents were trained at capture radius 0.1."
+        "captured games. The shipped PPO pursuer was trained at capture radius 0.1."
     )
     (out / "results.md").write_text(f"{intro}\n\n{table}\n")
     write_csv(out / "results.csv", results)

@@ -57,6 +57,7 @@ from training.common import (
     save_atomic,
     shaping_potential,
 )
+from training.imitation import check_pretrain, pretrain
 
 HYPERPARAMS = Path(__file__).parent / "hyperparams" / "ppo.yml"
 ENV_IDS = {"pursuer": "pe_env/Pursuer-v1", "evader": "pe_env/Evader-v1"}
@@ -133,7 +134,7 @@ def load_config(
     config = nested_update(dict(table[env_id]), overrides or {})
     known = {
         "opponent", "n_envs", "n_timesteps", "shaping", "curriculum", "env_kwargs", "features",
-        "policy_kwargs", "ppo", "eval", "checkpoint", "self_play",
+        "policy_kwargs", "ppo", "eval", "checkpoint", "self_play", "pretrain",
     }  # fmt: skip
     unknown = set(config) - known
     if unknown:
@@ -180,6 +181,11 @@ def check_config(config: dict[str, Any]) -> None:
         core.check_dt(float(kwargs.get("dt", 0.01)), params)
     except ValueError as error:
         raise SystemExit(f"setting env_kwargs.dt: {error}") from error
+    if config.get("pretrain") is not None:
+        try:
+            check_pretrain(config["pretrain"])
+        except ValueError as error:
+            raise SystemExit(f"setting {error}") from error
 
 
 def game_params(config: dict[str, Any]) -> GameParams:
@@ -596,6 +602,7 @@ def _train_role(role, config, seed, run_dir, resume, progress_bar, opponent, ste
     env_seed = seed + done  # a resumed run does not replay the episodes it has seen
     env = build_vec_env(config, role, opponent or config["opponent"], env_seed, done / run.total)
     _seed_everything(env_seed)
+    kick_start = model is None and config.get("pretrain") is not None
     if model is None:
         model = build_model(config, env, seed, run_dir / "tb")
     else:
@@ -620,6 +627,9 @@ def _train_role(role, config, seed, run_dir, resume, progress_bar, opponent, ste
             run.wall0 = rows[-1].get("wall_s", 0.0)
             run.cpu_prev = rows[-1].get("cpu_s", 0.0)
             run.last_validated = int(rows[-1].get("timesteps", -1))
+    if kick_start:  # its time counts in the run's clocks; the curve starts at the fitted policy
+        _pretrain(model, env, role, config, seed, run_dir)
+        run.validate(model, None)
     previous = _install_signal_handlers([run])
     remaining = run.total - done
     try:
@@ -642,6 +652,23 @@ def _train_role(role, config, seed, run_dir, resume, progress_bar, opponent, ste
         save_atomic(model, run_dir / "final.zip")
     run.write_metadata(model)
     return model, run, interrupted
+
+
+def _pretrain(
+    model: Any, env: Any, role: str, config: dict[str, Any], seed: int, run_dir: Path
+) -> None:
+    """Kick-start a fresh model from the configured teacher (:mod:`training.imitation`); the
+    rounds' losses go to ``<run_dir>/pretrain.json``."""
+    settings = check_pretrain(config["pretrain"])
+    params = env.get_attr("params")[0]
+    dt = float(env.get_attr("dt")[0])
+    teacher = make_opponent(settings["teacher"], role, params, dt)
+    start = time.perf_counter()
+    history = pretrain(model, env, teacher, settings, float(config["ppo"].get("gamma", 0.99)), seed)
+    took = time.perf_counter() - start
+    print(f"[pretrain] {settings['rounds']} rounds in {took:.0f} s", flush=True)
+    record = {"settings": settings, "rounds": history, "wall_s": took}
+    (run_dir / "pretrain.json").write_text(json.dumps(record, indent=2))
 
 
 def read_curve(path: Path) -> list[dict[str, float]]:

@@ -39,6 +39,19 @@ def test_shipped_models_load_against_default_envs() -> None:
         assert env.action_space.contains(action.astype(np.float32))
 
 
+def test_shipped_evader_records_its_role_and_the_default_game() -> None:
+    import dataclasses
+
+    path = ROOT / "training" / "pretrained" / "evader_ppo.zip"
+    if not path.exists():
+        pytest.skip(f"{path} not shipped")
+    model = load_ppo(path)
+    assert model.pe_env["role"] == "evader"
+    assert model.pe_env["params"] == dataclasses.asdict(DEFAULT_GAME)
+    with pytest.raises(ValueError, match="trained as the evader"):
+        PPOPolicy(path, "pursuer")
+
+
 def test_corrupt_checkpoint_gives_clear_error(tiny_run: Path, tmp_path: Path) -> None:
     good = tiny_run / "ckpt_0000003072.zip"
     bad = tmp_path / "ckpt_0000003072.zip"

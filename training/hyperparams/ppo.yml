@@ -25,6 +25,9 @@
 #   checkpoint    every `freq` steps an atomic ckpt_<timesteps>.zip, keeping the last `keep`
 #   self_play     --self-play only: `mix` = fraction of the envs that play the other role's frozen
 #                 latest policy; the rest play `opponent` (1.0: the frozen policy only)
+#   pretrain      null, or fit a fresh model to a teacher policy before PPO (training/imitation.py,
+#                 DAgger): {teacher: expert, rounds: 3, samples: 100000, noise: 0.3, epochs: 20,
+#                 batch_size: 1024, learning_rate: 1.0e-3} (each key optional)
 
 pe_env/Pursuer-v1:
   # no "straight" (a memoryless pursuer cannot tell a random line's heading from the
@@ -63,8 +66,12 @@ pe_env/Pursuer-v1:
   eval: {freq: 100000, n_states: 256, seed: 20261, max_time: 20.0, dt: 0.01}
   checkpoint: {freq: 100000, keep: 3}
   self_play: {mix: 0.5}
+  pretrain: null
 
 pe_env/Evader-v1:
+  # the shipped evader: seed 2 of --set n_timesteps=200000 'opponent=[expert, paper_replanned]'
+  # 'pretrain={samples: 64000, rounds: 3, epochs: 15}' ppo.learning_rate=lin_5e-5 (its best.zip,
+  # at 100k steps; docs/training.md, "Kick-started agents")
   opponent: paper_replanned
   n_envs: 64
   n_timesteps: 2000000
@@ -94,3 +101,4 @@ pe_env/Evader-v1:
   eval: {freq: 100000, n_states: 64, seed: 20261, max_time: 20.0, dt: 0.01}
   checkpoint: {freq: 100000, keep: 3}
   self_play: {mix: 0.5}
+  pretrain: null
