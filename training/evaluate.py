@@ -19,8 +19,8 @@ grid's midpoint in the default game; its lower bound where only bounds are known
 the ``W`` column of ``results.csv``). A game not captured within ``--max-time`` is a miss: the
 capture rate counts it and the ratio statistics are over the captured games (a miss has no
 finite ratio; ``max T/V_r`` is then ``∞``). Of the shipped PPO agents (``training/pretrained``)
-the pursuer was trained in the previous default game, capture radius 0.1, the evader in the
-default game (kick-started from the expert evader, :mod:`training.imitation`).
+both were trained in the default game, kick-started from the experts
+(:mod:`training.imitation`); ``training/pretrained/v0`` holds the radius-0.1 agents they replace.
 
 Writes to ``--out``: ``results.md`` (the table printed), ``results.csv`` (one row per pair and
 state), ``ratio_hist.png`` and ``trajectories.png`` (sample games of the first pair with the
@@ -73,6 +73,7 @@ DEFAULT_EVADERS = ("expert", "paper_replanned", "paper_open_loop", "pure_evasion
 DEFAULT_PURSUERS = ("expert", "paper_replanned", "paper_open_loop", "guidance")
 CROSS_PURSUERS = (
     str(PRETRAINED / "pursuer_ppo.zip"),
+    "expert",
     "paper_replanned",
     "paper_governed",
     "paper_open_loop",
@@ -81,6 +82,7 @@ CROSS_PURSUERS = (
 )
 CROSS_EVADERS = (
     str(PRETRAINED / "evader_ppo.zip"),
+    "expert",
     "paper_replanned",
     "paper_open_loop",
     "pure_evasion",
@@ -275,7 +277,8 @@ def crossplay_table(pairs: Sequence[PairResult]) -> str:
     evaders = list(dict.fromkeys(p.evader for p in pairs))
     cell = {(p.pursuer, p.evader): p.row() for p in pairs}
     lines = [
-        "mean T/V_r over the captured games (capture rate); rows: pursuers, columns: evaders",
+        "mean T/V_r / mean T/W over the captured games (capture rate); rows: pursuers, "
+        "columns: evaders",
         "",
         "| pursuer \\ evader | " + " | ".join(evaders) + " |",
         "|---|" + "---|" * len(evaders),
@@ -287,7 +290,8 @@ def crossplay_table(pairs: Sequence[PairResult]) -> str:
             cells.append(
                 ""
                 if r is None
-                else f"{_ratio(r['ratio_mean'], 3)} ({100 * r['capture_rate']:.0f}%)"
+                else f"{_ratio(r['ratio_mean'], 3)} / {_ratio(r['ratio_w_mean'], 3)} "
+                f"({100 * r['capture_rate']:.0f}%)"
             )
         lines.append(f"| {pu} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -502,7 +506,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{args.n_states} states, seed {args.seed}, dt {args.dt}, max_time {args.max_time} s; "
         "V_r: the straight-line value at the evaluation's capture radius; W: the feedback "
         f"value (baselines.truth.game_value; sources per radius: {sources}); ratios over the "
-        "captured games. The shipped PPO pursuer was trained at capture radius 0.1."
+        "captured games."
     )
     (out / "results.md").write_text(f"{intro}\n\n{table}\n")
     write_csv(out / "results.csv", results)

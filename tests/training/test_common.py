@@ -39,17 +39,18 @@ def test_shipped_models_load_against_default_envs() -> None:
         assert env.action_space.contains(action.astype(np.float32))
 
 
-def test_shipped_evader_records_its_role_and_the_default_game() -> None:
+@pytest.mark.parametrize(("role", "other"), [("pursuer", "evader"), ("evader", "pursuer")])
+def test_shipped_agents_record_their_role_and_the_default_game(role: str, other: str) -> None:
     import dataclasses
 
-    path = ROOT / "training" / "pretrained" / "evader_ppo.zip"
+    path = ROOT / "training" / "pretrained" / f"{role}_ppo.zip"
     if not path.exists():
         pytest.skip(f"{path} not shipped")
     model = load_ppo(path)
-    assert model.pe_env["role"] == "evader"
+    assert model.pe_env["role"] == role
     assert model.pe_env["params"] == dataclasses.asdict(DEFAULT_GAME)
-    with pytest.raises(ValueError, match="trained as the evader"):
-        PPOPolicy(path, "pursuer")
+    with pytest.raises(ValueError, match=f"trained as the {role}"):
+        PPOPolicy(path, other)
 
 
 def test_corrupt_checkpoint_gives_clear_error(tiny_run: Path, tmp_path: Path) -> None:

@@ -82,3 +82,22 @@ def test_evaluate_command(tiny_run: Path, tmp_path: Path, monkeypatch: pytest.Mo
 def test_evaluate_refuses_bad_settings(argv: list[str], tmp_path: Path) -> None:
     with pytest.raises(SystemExit, match="must"):
         evaluate.main(["--pairs", "guidance:straight", "--out", str(tmp_path), *argv])
+
+
+def test_crossplay_table_gives_both_ratios_and_the_capture_rate() -> None:
+    from training.common import BatchResult
+
+    def pair(pursuer: str, evader: str, times: list[float]) -> evaluate.PairResult:
+        t = np.array(times)
+        return evaluate.PairResult(
+            pursuer, evader, 0.2, BatchResult(np.zeros((len(t), 6)), t),
+            values=np.full(len(t), 2.0), max_time=10.0, scenarios={"I": 1.0, "II": 1.0},
+            seconds=0.0, feedback=np.full(len(t), 4.0),
+        )  # fmt: skip
+
+    table = evaluate.crossplay_table(
+        [pair("a", "x", [2.0, 3.0, np.inf, 3.0]), pair("b", "x", [np.inf, np.inf])]
+    )
+    # a vs x: T/V_r mean (1 + 1.5 + 1.5) / 3, T/W half of it, 3 of 4 captured; b: none captured
+    assert "| a | 1.333 / 0.667 (75%) |" in table
+    assert "| b | ∞ / ∞ (0%) |" in table

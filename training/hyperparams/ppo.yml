@@ -30,6 +30,10 @@
 #                 batch_size: 1024, learning_rate: 1.0e-3} (each key optional)
 
 pe_env/Pursuer-v1:
+  # the shipped pursuer: seed 2 of --set n_timesteps=8192 'opponent=[expert, side_step,
+  # straight_line_open_loop]' 'policy_kwargs.net_arch={pi: [256, 256], vf: [256, 256]}'
+  # 'pretrain={samples: 100000, rounds: 5, epochs: 20}' eval.n_states=64 (the fitted policy;
+  # docs/training.md, "Kick-started agents"). The entry below trains from scratch.
   # no "straight" (a memoryless pursuer cannot tell a random line's heading from the
   # state) and starts at 1-5 m (the close-range states carry the mean T/V; validation still draws
   # from the evaluation's 1-10 m): mean T/V 1.064-1.073 on four seeds (1.074-1.133 before)
