@@ -98,13 +98,6 @@ class Demonstrations:
         )
 
 
-def _games(env: Any) -> Any:
-    """The :class:`pe_env.vector_env.GameBatch` under an SB3 VecEnv (``VecMonitor`` or bare)."""
-    while not hasattr(env, "games"):
-        env = env.venv
-    return env.games
-
-
 def collect(
     env: Any,
     teacher: Policy,
@@ -123,11 +116,13 @@ def collect(
     episode's capture; states of episodes cut by the time limit or by the end of collection have
     none.
     """
-    games = _games(env)
+    def states() -> FloatArray:  # the batch's raw states, through any VecEnv wrapper
+        return env.get_attr("states")[0]
+
     n = env.num_envs
     steps = -(-samples // n)
     obs = env.reset()
-    teacher.reset(games.states)
+    teacher.reset(states())
     all_obs = np.empty((steps, n, obs.shape[1]), dtype=np.float32)
     labels = np.empty((steps, n, 2))
     rewards = np.empty((steps, n))
@@ -135,7 +130,7 @@ def collect(
     captured = np.zeros((steps, n), dtype=bool)  # ... by capture
     for k in range(steps):
         all_obs[k] = obs
-        label = np.asarray(teacher.act(games.states), dtype=np.float64)
+        label = np.asarray(teacher.act(states()), dtype=np.float64)
         labels[k] = label
         if model is not None:
             action, _ = model.predict(obs, deterministic=False)
@@ -147,7 +142,7 @@ def collect(
         if done.any():
             rows = np.flatnonzero(done)
             captured[k, rows] = [bool(infos[i].get("captured")) for i in rows]
-            teacher.reset(games.states, done)
+            teacher.reset(states(), done)
     returns = np.zeros((steps, n))
     known = np.zeros((steps, n), dtype=bool)
     running = np.zeros(n)
