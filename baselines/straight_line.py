@@ -212,6 +212,33 @@ def _slide_root(lo, hi, f_lo, f_hi, a0, b, on_cap, offset, slope, by_time, guess
 
 
 @njit(cache=True, error_model="numpy")
+def _arc_terms(th1, cos_t, a0):
+    """The terms of :func:`_arc` at ``th1`` shared by its derivatives (:func:`_duration_rate`,
+    :func:`_arc_slope`): ``(ok, ct, st, rho1, r0, k, s1, cx, num, qden, root, ash)`` with
+    ``num = t1 (cx + s1)``, ``root = sqrt(1 + q²)`` and ``ash = asinh(q)``; ``ok`` false (the
+    rest partial) where the arc degenerates (``rho1``, ``k``, ``cx``, ``t1`` or ``qden`` not
+    positive)."""
+    ct = math.cos(th1)
+    st = math.sin(th1)
+    rho1 = cos_t - ct
+    r0 = cos_t - a0
+    k = rho1 * ct
+    s1 = rho1 * st
+    cx2 = r0 * r0 - k * k
+    num = (ct - a0) * (r0 + rho1)
+    nan = math.nan
+    if rho1 <= 0.0 or k <= 0.0 or cx2 <= 0.0 or num <= 0.0:
+        return False, ct, st, rho1, r0, k, s1, nan, num, nan, nan, nan
+    cx = math.sqrt(cx2)
+    qden = cx * rho1 + s1 * r0
+    if qden <= 0.0:
+        return False, ct, st, rho1, r0, k, s1, cx, num, qden, nan, nan
+    q = num / qden
+    root = math.sqrt(1.0 + q * q)
+    return True, ct, st, rho1, r0, k, s1, cx, num, qden, root, _asinh(q, root)
+
+
+@njit(cache=True, error_model="numpy")
 def _duration_rate(th_t, th1, a0, b, on_cap):
     """``(dT/dθT, dθ1/dθT)`` of the support path (:func:`_path`) whose slide ends at ``θT``,
     entering the cap at ``th1``: ``T = t1 + θ1 - θT`` with ``dθ1/dθT`` from the mismatch
@@ -225,24 +252,10 @@ def _duration_rate(th_t, th1, a0, b, on_cap):
         return -1.0, 0.0  # no free arc (t1 = 0): the slide from the start, T = θ1 - θT
     if not th_t < th1 < min(hug, start):
         return math.nan, math.nan
-    ct = math.cos(th1)
-    st = math.sin(th1)
-    rho1 = cos_t - ct
-    r0 = cos_t - a0
-    k = rho1 * ct
-    s1 = rho1 * st
-    cx2 = r0 * r0 - k * k
-    num = (ct - a0) * (r0 + rho1)  # t1 (cx + s1)
-    if rho1 <= 0.0 or k <= 0.0 or cx2 <= 0.0 or num <= 0.0:
-        return math.nan, math.nan
-    cx = math.sqrt(cx2)
-    qden = cx * rho1 + s1 * r0
+    ok, ct, st, rho1, r0, k, s1, cx, num, qden, root, ash = _arc_terms(th1, cos_t, a0)
     den = cx + s1
-    if qden <= 0.0 or den <= 0.0:
+    if not ok or den <= 0.0:
         return math.nan, math.nan
-    q = num / qden
-    root = math.sqrt(1.0 + q * q)
-    ash = _asinh(q, root)
     # Partials in θ1 (cos θT held).
     k_a = st * (ct - rho1)
     cx_a = -k * k_a / cx
@@ -268,23 +281,9 @@ def _duration_rate(th_t, th1, a0, b, on_cap):
 def _arc_slope(th1, cos_t, a0, b):
     """:func:`_arc`'s mismatch ``g`` at ``th1`` and its derivative ``dg/dθ1`` (NaN where the
     arc degenerates: no free arc, ``t1 = 0`` or ``c = 0``)."""
-    ct = math.cos(th1)
-    st = math.sin(th1)
-    rho1 = cos_t - ct
-    r0 = cos_t - a0
-    k = rho1 * ct
-    s1 = rho1 * st
-    cx2 = r0 * r0 - k * k
-    num = (ct - a0) * (r0 + rho1)  # t1 (cx + s1)
-    if rho1 <= 0.0 or k <= 0.0 or cx2 <= 0.0 or num <= 0.0:
+    ok, ct, st, rho1, r0, k, _, cx, num, qden, root, ash = _arc_terms(th1, cos_t, a0)
+    if not ok:
         return _arc(th1, cos_t, a0, b)[0], math.nan
-    cx = math.sqrt(cx2)
-    qden = cx * rho1 + s1 * r0
-    if qden <= 0.0:
-        return _arc(th1, cos_t, a0, b)[0], math.nan
-    q = num / qden
-    root = math.sqrt(1.0 + q * q)
-    ash = _asinh(q, root)
     dk = st * (ct - rho1)
     dqden = -k * dk / cx * rho1 + cx * st + (st * st + rho1 * ct) * r0
     dq = (-2.0 * st * rho1 * qden - num * dqden) / (qden * qden)

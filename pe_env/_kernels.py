@@ -211,8 +211,17 @@ def slide_end(px, py, ux, uy, a_norm, tau, vmax, k, em1, arctan, log1p):
 
 
 @_inline
-def _keep_slide(buf, m, x0, x1, ux, uy, a_norm, tau, k, vmax):
-    """Store a sliding row's data in column ``m`` of the slide buffer."""
+def _place(i, m, sliding, x0, x1, x2, x3, ux, uy, a_norm, tau, k, vmax, out, rows, buf):
+    """Row ``i``'s :func:`pursuer_start`: a finished motion into ``out[:, i]``, a slide left
+    unfinished into column ``m`` of the slide buffer (its row in ``rows[m]``). Returns the
+    number of sliding rows with it."""
+    if not sliding:
+        out[0, i] = x0
+        out[1, i] = x1
+        out[2, i] = x2
+        out[3, i] = x3
+        return m
+    rows[m] = i
     buf[_PX, m] = x0
     buf[_PY, m] = x1
     buf[_UX, m] = ux
@@ -221,6 +230,7 @@ def _keep_slide(buf, m, x0, x1, ux, uy, a_norm, tau, k, vmax):
     buf[_TAU, m] = tau
     buf[_K, m] = k
     buf[_EXPM1, m] = slide_expm1_argument(a_norm, tau, vmax)
+    return m + 1
 
 
 @_jit
@@ -260,15 +270,7 @@ def step_rows(
         sliding, x0, x1, x2, x3, a_norm, tau, k = pursuer_start(
             px, py, state[i, 2], state[i, 3], ux, uy, t, vmax
         )
-        if sliding:
-            rows[m] = i
-            _keep_slide(buf, m, x0, x1, ux, uy, a_norm, tau, k, vmax)
-            m += 1
-        else:
-            out[0, i] = x0
-            out[1, i] = x1
-            out[2, i] = x2
-            out[3, i] = x3
+        m = _place(i, m, sliding, x0, x1, x2, x3, ux, uy, a_norm, tau, k, vmax, out, rows, buf)
         out[4, i] = wx * t + ex  # eq. (et)
         out[5, i] = wy * t + ey
         reach = r + (vmax_margin + w_bound) * t
@@ -291,15 +293,9 @@ def motion_rows(px, py, vx, vy, ux, uy, t, vmax, lo, hi, out, rows, buf):
         sliding, x0, x1, x2, x3, a_norm, tau, k = pursuer_start(
             px[i], py[i], vx[i], vy[i], ux[i], uy[i], t[0] if one_t else t[i], vmax
         )
-        if sliding:
-            rows[m] = i
-            _keep_slide(buf, m, x0, x1, ux[i], uy[i], a_norm, tau, k, vmax)
-            m += 1
-        else:
-            out[0, i] = x0
-            out[1, i] = x1
-            out[2, i] = x2
-            out[3, i] = x3
+        m = _place(
+            i, m, sliding, x0, x1, x2, x3, ux[i], uy[i], a_norm, tau, k, vmax, out, rows, buf
+        )
     return m
 
 
