@@ -687,27 +687,36 @@ def _contact(f, r, level):
 
 
 @njit(cache=True, error_model="numpy")
-def _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch):
+def _chain(level, ceil, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch):
     """The end of the chain of the scanned intervals that holds ``level`` (every interval that
     starts before it and ends after extends it) and the scanned direction that ends it (-1
-    where none moved it). ``grid`` rows: the direction, its ``τ`` and residual ``F`` (NaN until
-    needed), a bound of ``τ``; ``starts`` the first roots (NaN until needed)."""
-    moved = True
+    where none moved it); it stops at ``ceil``. ``grid`` rows: the direction, its ``τ`` and
+    residual ``F`` (NaN until needed), a bound of ``τ``; ``starts`` the first roots (NaN until
+    needed).
+
+    The chain's end is the least level above ``level`` that no interval starting before it
+    passes, whatever the order the intervals are taken in: the next is the one of the greatest
+    ``τ`` (its bound where not computed) among those that start before the level, so that the
+    level rises as fast as it can and an interval it has passed needs no ``τ``."""
     j_end = -1
-    while moved:
-        moved = False
+    while level < ceil:
+        j_next, top = -1, level
         for j in range(len(starts)):
-            if grid[j, 2] <= level:
-                continue
-            if np.isnan(grid[j, 1]):
-                grid[j, 1], grid[j, 3] = _tau(grid[j, 0], vx, vy, dx, dy, wx, wy, r, scratch)
-            if grid[j, 1] <= level:
+            key = grid[j, 2] if np.isnan(grid[j, 1]) else grid[j, 1]
+            if key <= top:
                 continue
             if np.isnan(starts[j]):
                 a0, b, on_cap, dd, e = _frame(grid[j, 0], vx, vy, dx, dy, wx, wy)
                 starts[j] = _first_root(a0, b, on_cap, dd, e, r)
             if starts[j] < level:
-                level, j_end, moved = grid[j, 1], j, True
+                j_next, top = j, key
+        if j_next < 0:
+            break
+        if np.isnan(grid[j_next, 1]):
+            grid[j_next, 1], grid[j_next, 3] = _tau(grid[j_next, 0], vx, vy, dx, dy, wx, wy, r,
+                                                    scratch)  # fmt: skip
+        if grid[j_next, 1] > level:
+            level, j_end = grid[j_next, 1], j_next
     return level, j_end
 
 
@@ -725,7 +734,7 @@ def _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r, scratch, grid,
     ``links`` (``links[0]`` their number, then the directions; ``links[0] < 0``: not used)
     holds the links of a chain of a nearby line, tried first (the last of those in a row that
     start before the level), the creep then starting with a short step; it receives this chain's."""
-    level, j = _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
+    level, j = _chain(level, ceil, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
     if j >= 0:
         al_end, f_end = grid[j, 0], grid[j, 3]
     trial = np.zeros(_PLAN)
@@ -751,7 +760,7 @@ def _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r, scratch, grid,
             delta = 1e-3 * step  # the end is near the nearby chain's end
         i = found + 1
     if n_new > 0:
-        level, j = _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
+        level, j = _chain(level, ceil, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
         if j >= 0:
             al_end, f_end, delta = grid[j, 0], grid[j, 3], step
     for _ in range(_N_CREEP):
@@ -779,7 +788,7 @@ def _creep(level, al_end, f_end, step, vx, vy, dx, dy, wx, wy, r, scratch, grid,
                     fresh[1 + n_new] = al_end
                     n_new += 1
                 delta = min(2.0 * delta, step)
-                level, j = _chain(level, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
+                level, j = _chain(level, ceil, grid, starts, vx, vy, dx, dy, wx, wy, r, scratch)
                 if j >= 0:
                     al_end, f_end = grid[j, 0], grid[j, 3]
                     delta = step
