@@ -372,3 +372,42 @@ def test_the_slide_duration_rate_is_its_derivative():
         assert abs((hi[1] - lo[1]) / (2.0 * h) - np.cos(th_t) * dt) <= 1e-7 * (1.0 + abs(dt))
         checked += 1
     assert checked > 500
+
+
+def test_the_chain_ends_where_every_interval_taken_in_turn_ends_it():
+    """The chain of the scanned intervals takes them greatest first and skips those that start
+    after its level: its end is the least level that no interval starting before it passes, as
+    taking every interval in turn until none moves it finds (lines met in a flyby and not)."""
+    from baselines import straight_line as sl
+
+    rng = np.random.default_rng(15)
+    p = GameParams(capture_radius=0.2)
+    checked = 0
+    for _ in range(200):
+        x = np.zeros(6)
+        speed = 1.0 if rng.random() < 0.3 else np.sqrt(rng.random())
+        a = rng.uniform(-np.pi, np.pi, 3)
+        x[2:4] = speed * np.array([np.cos(a[0]), np.sin(a[0])])
+        x[4:6] = rng.uniform(0.2, 2.0) * np.array([np.cos(a[1]), np.sin(a[1])])
+        w = 0.25 * np.array([np.cos(a[2]), np.sin(a[2])])
+        r = 0.2 * p.pursuer_max_accel / p.pursuer_max_speed**2
+        args = (x[2], x[3], x[4], x[5], w[0], w[1])
+        m = 24
+        grid = np.empty((m, 4))
+        grid[:, 0] = np.arctan2(x[5], x[4]) + 2.0 * np.pi * np.arange(m) / m
+        grid[:, 1] = grid[:, 3] = np.nan
+        grid[:, 2] = [sl._upper(al, *args, r) for al in grid[:, 0]]
+        starts = np.full(m, np.nan)
+        level, j = sl._chain(0.0, np.inf, grid, starts, *args, r, np.zeros(sl._PLAN))
+        taus = [sl._tau(al, *args, r, np.zeros(sl._PLAN))[0] for al in grid[:, 0]]
+        firsts = [sl._first_root(*sl._frame(al, *args), r) for al in grid[:, 0]]
+        end, moved = 0.0, True
+        while moved:
+            moved = False
+            for t, a0 in zip(taus, firsts, strict=True):
+                if a0 < end < t:
+                    end, moved = t, True
+        assert abs(level - end) <= 1e-14 * (1.0 + end)
+        assert (j < 0) == (end == 0.0)
+        checked += end > 0.0
+    assert checked > 50
