@@ -181,6 +181,105 @@ def _close_node(a_up, b_up, a_lo, b_lo, self_up, self_lo):
     return up, lo, max(change_up, change_lo)
 
 
+@nb.njit(cache=True, inline="always")
+def _pair(w, i, j, k, a, e, own, disp, vnew, evader_step, rho, r, q, du, vg, dv, h, slope, decay):
+    """``(A, B)`` of control pair ``(a, e)`` at node ``(i, j, k)``: the step's Kruzkov value is
+    ``A + B W`` in the node's own value ``W`` (``B = 0`` where the pair captures, at the Kruzkov
+    cost of getting there); ``decay = exp(-h)``."""
+    nu, n1, n2 = w.shape
+    x1 = rho + evader_step[e, 0] - disp[j, k, a, 0]
+    y1 = evader_step[e, 1] - disp[j, k, a, 1]
+    s = _segment_hit(rho, 0.0, x1, y1, r)
+    if s >= 0.0:
+        return 1.0 - math.exp(-s * h), 0.0
+    vx = vnew[j, k, a, 0]
+    vy = vnew[j, k, a, 1]
+    rho1 = math.sqrt(x1 * x1 + y1 * y1)
+    ex = x1 / rho1
+    ey = y1 / rho1
+    vpar = vx * ex + vy * ey
+    vperp = abs(vy * ex - vx * ey)
+    value, alpha = _interp(w, rho1, vpar, vperp, r, q, du, nu, vg, dv, n1, n2, slope, i, j, k)
+    return (1.0 - decay) + decay * (value - alpha * own), decay * alpha
+
+
+@nb.njit(cache=True, inline="always")
+def _minmax(
+    x, a_mat, b_mat, seen, stamp, a0, e0, a_offs, e_offs, upper,
+    w, i, j, k, own, disp, vnew, evader_step, rho, r, q, du, vg, dv, h, slope, decay,
+):  # fmt: skip
+    """``min_a max_e (A + B W)`` (``upper``) or ``max_e min_a`` at ``W = x``, with its
+    first (lowest-index) minimising and maximising pair, as the plain double loop in index order
+    finds them: ``(value, a, e)``.
+
+    The pairs' ``(A, B)`` are computed on first use (:func:`_pair`, kept in ``a_mat``,
+    ``b_mat`` where ``seen == stamp``), and a row is dropped as soon as its partial max (min)
+    cannot beat the best row so far, counting ties by index: the result is the plain loop's, to
+    the bit, while most pairs are never computed. Rows and columns are scanned outwards from
+    ``(a0, e0)`` (offsets ``a_offs``, ``e_offs``), the pair the node's previous update chose."""
+    na = a_offs.shape[0]
+    nw = e_offs.shape[0]
+    if upper:
+        n_out, n_in, o0, i0, outs, ins = na, nw, a0, e0, a_offs, e_offs
+        best = 2.0
+    else:
+        n_out, n_in, o0, i0, outs, ins = nw, na, e0, a0, e_offs, a_offs
+        best = -1.0
+    b_out = 0
+    b_in = 0
+    for oo in range(n_out):
+        o = o0 + outs[oo]
+        if o >= n_out:
+            o -= n_out
+        elif o < 0:
+            o += n_out
+        inner = -1.0 if upper else 2.0
+        i_in = 0
+        dropped = False
+        for ii in range(n_in):
+            c = i0 + ins[ii]
+            if c >= n_in:
+                c -= n_in
+            elif c < 0:
+                c += n_in
+            a = o if upper else c
+            e = c if upper else o
+            if seen[a, e] != stamp:
+                seen[a, e] = stamp
+                a_mat[a, e], b_mat[a, e] = _pair(
+                    w, i, j, k, a, e, own, disp, vnew, evader_step, rho, r, q, du, vg, dv, h,
+                    slope, decay,
+                )  # fmt: skip
+            v = a_mat[a, e] + b_mat[a, e] * x
+            if upper:
+                if v > inner or (v == inner and c < i_in) or ii == 0:
+                    inner = v
+                    i_in = c
+                if inner > best or (inner == best and o > b_out):
+                    dropped = True
+                    break
+            else:
+                if v < inner or (v == inner and c < i_in) or ii == 0:
+                    inner = v
+                    i_in = c
+                if inner < best or (inner == best and o > b_out):
+                    dropped = True
+                    break
+        if dropped:
+            continue
+        if upper:
+            take = inner < best or (inner == best and o < b_out)
+        else:
+            take = inner > best or (inner == best and o < b_out)
+        if take:
+            best = inner
+            b_out = o
+            b_in = i_in
+    if upper:
+        return best, b_out, b_in
+    return best, b_in, b_out
+
+
 @nb.njit(cache=True, nogil=True)
 def sweep3(
     w,
@@ -197,6 +296,7 @@ def sweep3(
     slope,
     order,
     upper,
+    choice,
 ):
     """One Gauss-Seidel sweep of the upper or the lower semi-Lagrangian operator, in place.
 
@@ -212,10 +312,16 @@ def sweep3(
         order: 0-7, the sweep's directions (bit 0: ``rho`` from outside in, bit 1: ``v_par``
             descending, bit 2: ``v_perp`` descending); cycling them propagates information along
             characteristics in every direction (fast sweeping).
+        choice: (nu, n1, n2, 2) int32, each node's last chosen pair ``(a, e)`` (updated; -1 for
+            none yet: the node before it in the sweep lends its own): where the node's next
+            min-max starts scanning.
 
     Each node's dependence on itself (the weight of its own value in the interpolation) is
-    solved exactly (:func:`_solve_node`), so slow cells converge in one sweep; the fixed point is
-    the scheme's, whatever the order.
+    solved exactly: Newton steps on the piecewise-linear min-max (exact once the active pair
+    repeats), then one plain application, so slow cells converge in one sweep; the fixed point is
+    the scheme's, whatever the order. The min-max drops a pursuer control (evader control, in
+    the lower game) once it cannot beat the best so far and computes a pair's step only when it
+    is read (:func:`_minmax`): the same floats as the full double loop.
 
     Returns:
         The largest change of the time ``T = -log(1 - W)`` over the nodes.
@@ -224,10 +330,15 @@ def sweep3(
     na = disp.shape[2]
     nw = evader_step.shape[0]
     decay = math.exp(-h)
-    step_cost = 1.0 - decay
     worst = 0.0
     a_mat = np.empty((na, nw))
     b_mat = np.empty((na, nw))
+    seen = np.zeros((na, nw), np.int64)
+    a_offs = _outwards(na)
+    e_offs = _outwards(nw)
+    stamp = 0
+    ba = 0
+    be = 0
     for ii in range(1, nu):
         i = nu - ii if order & 1 else ii
         rho = rho_nodes[i]
@@ -236,38 +347,54 @@ def sweep3(
             for kk in range(n2):
                 k = n2 - 1 - kk if order & 4 else kk
                 own = w[i, j, k]
-                for a in range(na):
-                    px = disp[j, k, a, 0]
-                    py = disp[j, k, a, 1]
-                    vx = vnew[j, k, a, 0]
-                    vy = vnew[j, k, a, 1]
-                    for e in range(nw):
-                        x1 = rho + evader_step[e, 0] - px
-                        y1 = evader_step[e, 1] - py
-                        s = _segment_hit(rho, 0.0, x1, y1, r)
-                        if s >= 0.0:
-                            # The pair captures at fraction s of the step: its value is the
-                            # Kruzkov cost of getting there, with no dependence on the node.
-                            a_mat[a, e] = 1.0 - math.exp(-s * h)
-                            b_mat[a, e] = 0.0
-                            continue
-                        rho1 = math.sqrt(x1 * x1 + y1 * y1)
-                        ex = x1 / rho1
-                        ey = y1 / rho1
-                        vpar = vx * ex + vy * ey
-                        vperp = abs(vy * ex - vx * ey)
-                        value, alpha = _interp(
-                            w, rho1, vpar, vperp, r, q, du, nu, vg, dv, n1, n2, slope, i, j, k
-                        )
-                        a_mat[a, e] = step_cost + decay * (value - alpha * own)
-                        b_mat[a, e] = decay * alpha
-                new = _solve_node(a_mat, b_mat, own, upper)
+                stamp += 1
+
+                if choice[i, j, k, 0] >= 0:
+                    ba = choice[i, j, k, 0]
+                    be = choice[i, j, k, 1]
+                x = own
+                for _ in range(12):
+                    _, ba, be = _minmax(
+                        x, a_mat, b_mat, seen, stamp, ba, be, a_offs, e_offs, upper,
+                        w, i, j, k, own, disp, vnew, evader_step,
+                        rho, r, q, du, vg, dv, h, slope, decay,
+                    )  # fmt: skip
+                    new = a_mat[ba, be] / (1.0 - b_mat[ba, be])
+                    if abs(new - x) <= 1e-15:
+                        x = new
+                        break
+                    x = new
+                # One plain application: the result is g(x) for the x found.
+                new, _, _ = _minmax(
+                    x, a_mat, b_mat, seen, stamp, ba, be, a_offs, e_offs, upper,
+                    w, i, j, k, own, disp, vnew, evader_step,
+                    rho, r, q, du, vg, dv, h, slope, decay,
+                )  # fmt: skip
+                choice[i, j, k, 0] = ba
+                choice[i, j, k, 1] = be
                 # The change measured in time: dT = dW / (1 - W).
                 change = abs(new - own) / max(1.0 - max(new, own), 1e-300)
                 if change > worst:
                     worst = change
                 w[i, j, k] = new
     return worst
+
+
+@nb.njit(cache=True)
+def _outwards(n):
+    """Offsets 0, 1, -1, 2, -2, ... covering ``n`` consecutive indices once (mod ``n``)."""
+    out = np.empty(n, np.int64)
+    out[0] = 0
+    m = 1
+    for step in range(1, n):
+        out[m] = step
+        m += 1
+        if m < n:
+            out[m] = -step
+            m += 1
+        if m >= n:
+            break
+    return out
 
 
 @nb.njit(cache=True, inline="always")

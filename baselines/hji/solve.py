@@ -138,10 +138,13 @@ def solve_grid(
     # The kernel measures time in units of tau (the Kruzkov transform's unit).
     slope = 1.0 / ((params.pursuer_max_speed - params.evader_max_speed) * tau)
 
+    # Each node's last chosen control pair, per game: where its next min-max starts scanning.
+    choices = {upper: np.full((*shape, 2), -1, np.int32) for upper in (True, False)}
+
     def game(w: npt.NDArray[np.float64], k: int, upper: bool) -> float:
         return kernels.sweep3(
             w, disp, vnew, evader_step, rho, r, stretch, empty.du, vg, dv, h / tau, slope,
-            _SWEEP_ORDERS[k % len(_SWEEP_ORDERS)], upper,
+            _SWEEP_ORDERS[k % len(_SWEEP_ORDERS)], upper, choices[upper],
         )  # fmt: skip
 
     # The upper and the lower game never read each other's values: one thread each (the kernel

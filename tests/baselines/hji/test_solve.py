@@ -44,3 +44,63 @@ def test_similar_games_have_scaled_values():
     np.testing.assert_allclose(via_base.upper, 0.5 * expected.upper, rtol=1e-12)
     np.testing.assert_allclose(solved.upper, via_base.upper, rtol=1e-6)
     np.testing.assert_allclose(solved.lower, via_base.lower, rtol=1e-6)
+
+
+@needs_numba
+@pytest.mark.parametrize(("n_thrust", "n_evader"), [(7, 5), (8, 4)])
+def test_pruned_sweep_is_the_full_double_loop(n_thrust, n_evader):
+    """``sweep3`` computes a control pair's step only where its min-max reads it and drops the
+    controls that cannot win: its floats are those of the plain double loop over every pair
+    (``_solve_node`` on the full matrices), sweep after sweep, in both games."""
+    from baselines.hji import _kernels
+    from baselines.hji.grid import time_unit
+    from baselines.hji.solve import _SWEEP_ORDERS
+    from baselines.hji.step import directions, pursuer_tables
+
+    params = GameParams(1.0, 2.0, 0.5, 0.5)
+    n_rho, n_speed, h = 8, 3, 0.1
+    start = hji.solve_grid(
+        params, n_rho=n_rho, n_speed=n_speed, h=h, rho_max=6.0, n_thrust=n_thrust,
+        n_evader=n_evader, max_sweeps=0,
+    )  # fmt: skip
+    tau = time_unit(params)
+    vg, dv = params.pursuer_max_speed, start.dv
+    nodes = np.stack(
+        np.meshgrid(
+            -vg + dv * np.arange(2 * n_speed + 1), dv * np.arange(n_speed + 1), indexing="ij"
+        ),
+        axis=-1,
+    )
+    disp, vnew = pursuer_tables(nodes, params, n_thrust, h)
+    evader_step = params.evader_max_speed * h * directions(n_evader)
+    rho = start.rho_nodes
+    r, q, du, hk = params.capture_radius, start.stretch, start.du, h / tau
+    slope = 1.0 / ((params.pursuer_max_speed - params.evader_max_speed) * tau)
+    tables = (disp, vnew, evader_step)
+    scalars = (r, q, du, vg, dv, hk, slope, np.exp(-hk))
+    for upper in (True, False):
+        w = np.ascontiguousarray(start.kruzkov("upper" if upper else "lower"))
+        w[0] = 0.0
+        plain = w.copy()
+        choice = np.full((*w.shape, 2), -1, np.int32)
+        for sweep in range(4):
+            order = _SWEEP_ORDERS[sweep]
+            _kernels.sweep3(
+                w, disp, vnew, evader_step, rho, r, q, du, vg, dv, hk, slope, order, upper, choice
+            )
+            for ii in range(1, n_rho):
+                i = n_rho - ii if order & 1 else ii
+                for jj in range(2 * n_speed + 1):
+                    j = 2 * n_speed - jj if order & 2 else jj
+                    for kk in range(n_speed + 1):
+                        k = n_speed - kk if order & 4 else kk
+                        own = plain[i, j, k]
+                        pairs = [
+                            _kernels._pair(plain, i, j, k, a, e, own, *tables, rho[i], *scalars)
+                            for a in range(n_thrust)
+                            for e in range(n_evader)
+                        ]
+                        a_mat = np.array([p[0] for p in pairs]).reshape(n_thrust, n_evader)
+                        b_mat = np.array([p[1] for p in pairs]).reshape(n_thrust, n_evader)
+                        plain[i, j, k] = _kernels._solve_node(a_mat, b_mat, own, upper)
+            np.testing.assert_array_equal(w, plain)
