@@ -348,7 +348,6 @@ def sweep3(
                 k = n2 - 1 - kk if order & 4 else kk
                 own = w[i, j, k]
                 stamp += 1
-
                 if choice[i, j, k, 0] >= 0:
                     ba = choice[i, j, k, 0]
                     be = choice[i, j, k, 1]
