@@ -116,6 +116,7 @@ def collect(
     episode's capture; states of episodes cut by the time limit or by the end of collection have
     none.
     """
+
     def states() -> FloatArray:  # the batch's raw states, through any VecEnv wrapper
         return env.get_attr("states")[0]
 

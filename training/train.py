@@ -58,6 +58,7 @@ from training.common import (
     shaping_potential,
 )
 from training.imitation import check_pretrain, pretrain
+from training.networks import POLICIES, LineOfSightFeatures
 
 HYPERPARAMS = Path(__file__).parent / "hyperparams" / "ppo.yml"
 ENV_IDS = {"pursuer": "pe_env/Pursuer-v1", "evader": "pe_env/Evader-v1"}
@@ -134,7 +135,7 @@ def load_config(
     config = nested_update(dict(table[env_id]), overrides or {})
     known = {
         "opponent", "n_envs", "n_timesteps", "shaping", "curriculum", "env_kwargs", "features",
-        "policy_kwargs", "ppo", "eval", "checkpoint", "self_play", "pretrain",
+        "policy", "policy_kwargs", "ppo", "eval", "checkpoint", "self_play", "pretrain",
     }  # fmt: skip
     unknown = set(config) - known
     if unknown:
@@ -162,6 +163,13 @@ def check_config(config: dict[str, Any]) -> None:
         need(key, value, ok and np.isfinite(value), "a positive number")
 
     positive_int("n_timesteps", config.get("n_timesteps"))
+    policy = config.get("policy", "mlp")
+    need(
+        "policy",
+        policy,
+        isinstance(policy, str) and policy in POLICIES,
+        f"one of {sorted(POLICIES)}",
+    )
     positive_int("n_envs", config.get("n_envs"))
     for group, keys in (("checkpoint", ("freq", "keep")), ("eval", ("freq", "n_states"))):
         for key in keys:
@@ -258,11 +266,14 @@ def build_model(config: dict[str, Any], env: Any, seed: int, tb_dir: Path | None
         if not lr.startswith("lin_"):
             raise SystemExit(f"learning_rate must be a number or 'lin_<x>', got {lr!r}")
         ppo["learning_rate"] = LinearSchedule(float(lr[4:]))
+    policy = POLICIES[config.get("policy", "mlp")]
     policy_kwargs = dict(config.get("policy_kwargs") or {})
-    policy_kwargs["features_extractor_class"] = GameFeatures
+    policy_kwargs["features_extractor_class"] = (
+        GameFeatures if policy == "MlpPolicy" else LineOfSightFeatures
+    )
     policy_kwargs["features_extractor_kwargs"] = dict(config.get("features") or {})
     return PPO(
-        "MlpPolicy",
+        policy,
         env,
         policy_kwargs=policy_kwargs,
         seed=seed,
@@ -768,6 +779,48 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
             save_atomic(models[role], base / role / f"round_{k}.zip")
             if interrupted:
                 return
+        if args.gap_states >= 0:
+            report_gap(k, models, final_params(configs["pursuer"]), args, base / "gap.csv")
+
+
+GAP_FIELDS = ("round", "scenario_II", "mean", "max", "evader_gain", "pursuer_gain", "seconds")
+
+
+def report_gap(
+    k: int, models: dict[str, Any], params: GameParams, args: argparse.Namespace, path: Path
+) -> None:
+    """Round ``k``'s NashConv-style gap (:func:`training.exploitability.nashconv_gap`) of the
+    pair just trained, on Scenario II's initial state and ``--gap-states`` random states,
+    printed and appended to ``path`` (``gap.csv``: the gap at Scenario II, its mean and max
+    over all the states, the mean of each side's gain, all over ``W``)."""
+    from training.exploitability import nashconv_gap, table_states
+
+    t0 = time.perf_counter()
+    states = table_states(args.gap_states, args.seed)
+    pursuer = PPOPolicy(models["pursuer"], "pursuer", name="ppo_pursuer")
+    evader = PPOPolicy(models["evader"], "evader", name="ppo_evader")
+    gap = nashconv_gap(pursuer, evader, states, params, max_time=args.gap_max_time)
+    row = {
+        "round": k,
+        "scenario_II": float(gap.gap[0]),
+        "mean": float(gap.gap.mean()),
+        "max": float(gap.gap.max()),
+        "evader_gain": float(gap.evader_gain.mean()),
+        "pursuer_gain": float(gap.pursuer_gain.mean()),
+        "seconds": time.perf_counter() - t0,
+    }
+    new = not path.exists()
+    with open(path, "a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=GAP_FIELDS)
+        if new:
+            writer.writeheader()
+        writer.writerow(row)
+    print(
+        f"self-play round {k}: NashConv-style gap / W on {len(states)} states: Scenario II "
+        f"{row['scenario_II']:.3f}, mean {row['mean']:.3f} (evader's gain {row['evader_gain']:.3f}"
+        f" + pursuer's {row['pursuer_gain']:.3f}), max {row['max']:.3f} ({row['seconds']:.0f} s)",
+        flush=True,
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -799,9 +852,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--round-steps", type=int, default=200_000, help="steps per role per round")
     parser.add_argument("--init-pursuer", help="self-play: start the pursuer from this checkpoint")
     parser.add_argument("--init-evader", help="self-play: start the evader from this checkpoint")
+    parser.add_argument(
+        "--gap-states",
+        type=int,
+        default=50,
+        help="self-play: random states (besides Scenario II's) of each round's NashConv-style "
+        "gap, written to <run-dir>/gap.csv (-1: no gap)",
+    )
+    parser.add_argument(
+        "--gap-max-time", type=float, default=40.0, help="self-play: time limit of the gap's games"
+    )
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.round_steps < 1:
         raise SystemExit("--rounds and --round-steps must be positive")
+    if args.gap_states < -1 or not args.gap_max_time > 0:
+        raise SystemExit("--gap-states must be >= -1 and --gap-max-time > 0")
     overrides = parse_overrides(args.set)
     if args.opponent:
         overrides["opponent"] = args.opponent

@@ -124,9 +124,14 @@ def test_self_play_alternates(tmp_path: Path) -> None:
     ]
     rc = train.main(
         ["--self-play", "--rounds", "1", "--round-steps", "1024", "--run-dir", str(run_dir),
-         "--no-progress", "--set", *overrides]
+         "--no-progress", "--gap-states", "1", "--gap-max-time", "4", "--set", *overrides]
     )  # fmt: skip
     assert rc == 0
+    # each round's NashConv-style gap: Scenario II's state and one random state, capped at 4 s
+    gap = list(csv.DictReader(open(run_dir / "gap.csv")))
+    assert [int(r["round"]) for r in gap] == [0]
+    values = {k: float(gap[0][k]) for k in ("scenario_II", "mean", "max")}
+    assert 0.0 <= values["mean"] <= values["max"] and values["scenario_II"] >= 0.0
     for role in ("pursuer", "evader"):
         assert load_ppo(run_dir / role / "round_0.zip").num_timesteps == 1024
     # round 0: the pursuer against the configured evaders, then the evader against that pursuer
@@ -301,7 +306,14 @@ def test_resume_survives_a_torn_last_row_of_the_curve(tiny_run: Path, tmp_path: 
 
 @pytest.mark.parametrize(
     "setting",
-    ["checkpoint.freq=0", "eval.freq=0", "env_kwargs.dt=0", "n_timesteps=-5", "eval.n_states=0"],
+    [
+        "checkpoint.freq=0",
+        "eval.freq=0",
+        "env_kwargs.dt=0",
+        "n_timesteps=-5",
+        "eval.n_states=0",
+        "policy=cnn",
+    ],
 )
 def test_bad_settings_are_one_clear_line(setting: str, tmp_path: Path) -> None:
     key = setting.split("=")[0]

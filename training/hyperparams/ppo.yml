@@ -14,7 +14,9 @@
 #   curriculum    capture radius annealed linearly from `start` to `end` over the first `fraction`
 #                 of training (null: the env's radius throughout)
 #   env_kwargs    pe_env role-env arguments for training (params: GameParams fields)
-#   features      GameFeatures scales (fixed input scaling, stored in the checkpoint)
+#   policy        "mlp" (SB3's MlpPolicy on GameFeatures; the default) or "line_of_sight"
+#                 (training/networks.py: acts in the line-of-sight frame, equivariant by construction)
+#   features      the features' scales (fixed input scaling, stored in the checkpoint)
 #   ppo           stable_baselines3.PPO arguments ("lin_X": learning rate decaying linearly from X to 0)
 #   eval          the validation callback: every `freq` steps, `n_states` states drawn with `seed`
 #                 (distinct from the evaluation set's seed) at the final capture radius, at `dt`,
@@ -31,9 +33,9 @@
 
 pe_env/Pursuer-v1:
   # the shipped pursuer: seed 2 of --set n_timesteps=8192 'opponent=[expert, side_step,
-  # straight_line_open_loop]' 'policy_kwargs.net_arch={pi: [256, 256], vf: [256, 256]}'
-  # 'pretrain={samples: 100000, rounds: 5, epochs: 20}' eval.n_states=64 (the fitted policy;
-  # docs/training.md, "Kick-started agents"). The entry below trains from scratch.
+  # straight_line_open_loop]' policy=line_of_sight 'policy_kwargs.net_arch={pi: [256, 256],
+  # vf: [256, 256]}' 'pretrain={samples: 100000, rounds: 5, epochs: 20}' eval.n_states=64 (the
+  # fitted policy; docs/training.md, "Kick-started agents"). The entry below trains from scratch.
   # no "straight" (a memoryless pursuer cannot tell a random line's heading from the
   # state) and starts at 1-5 m (the close-range states carry the mean T/V; validation still draws
   # from the evaluation's 1-10 m): mean T/V 1.064-1.073 on four seeds (1.074-1.133 before)
