@@ -59,6 +59,16 @@ class CheckpointError(RuntimeError):
     """A checkpoint file that cannot be read (truncated, corrupt, or not a PPO checkpoint)."""
 
 
+def feature_scales(position_scale: float, speed_scale: float) -> tuple[float, float]:
+    """The features' ``(position_scale, speed_scale)`` as floats; ``ValueError`` unless both
+    are > 0."""
+    if not (position_scale > 0.0 and speed_scale > 0.0):
+        raise ValueError(
+            f"position_scale ({position_scale}) and speed_scale ({speed_scale}) must be > 0"
+        )
+    return float(position_scale), float(speed_scale)
+
+
 class GameFeatures(BaseFeaturesExtractor):
     """Fixed (parameter-free) scaling of the observation ``(dx, dy, vPx, vPy)`` for the MLP.
 
@@ -74,13 +84,8 @@ class GameFeatures(BaseFeaturesExtractor):
         position_scale: float = 5.0,
         speed_scale: float = 2.0,
     ) -> None:
-        if position_scale <= 0.0 or speed_scale <= 0.0:
-            raise ValueError(
-                f"position_scale ({position_scale}) and speed_scale ({speed_scale}) must be > 0"
-            )
         super().__init__(observation_space, features_dim=7)
-        self.position_scale = float(position_scale)
-        self.speed_scale = float(speed_scale)
+        self.position_scale, self.speed_scale = feature_scales(position_scale, speed_scale)
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         d = observations[..., 0:2]

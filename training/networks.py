@@ -31,6 +31,8 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtractor
 from torch import nn
 
+from training.common import feature_scales
+
 __all__ = ["POLICIES", "LineOfSightExtractor", "LineOfSightFeatures", "LineOfSightPolicy"]
 
 _INVARIANTS = 4  # log r, r, v_par, v_perp; then the unit vector (cos, sin)
@@ -47,13 +49,8 @@ class LineOfSightFeatures(BaseFeaturesExtractor):
         position_scale: float = 5.0,
         speed_scale: float = 2.0,
     ) -> None:
-        if not (position_scale > 0.0 and speed_scale > 0.0):
-            raise ValueError(
-                f"position_scale ({position_scale}) and speed_scale ({speed_scale}) must be > 0"
-            )
         super().__init__(observation_space, features_dim=_INVARIANTS + 2)
-        self.position_scale = float(position_scale)
-        self.speed_scale = float(speed_scale)
+        self.position_scale, self.speed_scale = feature_scales(position_scale, speed_scale)
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         dx, dy = observations[..., 0], observations[..., 1]

@@ -160,6 +160,16 @@ def _solve_node(a_mat, b_mat, w0, upper):
 
 
 @nb.njit(cache=True, inline="always")
+def _wrap(c, n):
+    """The control index ``c`` of a ring of ``n``, for ``-n <= c < 2 n``."""
+    if c >= n:
+        return c - n
+    if c < 0:
+        return c + n
+    return c
+
+
+@nb.njit(cache=True, inline="always")
 def _captured(a_up, b_up, a_lo, b_lo, a, e, s, h):
     """Control pair ``(a, e)`` captures at fraction ``s`` of the step: its value is the Kruzkov
     cost ``1 - exp(-s h)`` of getting there, in both games, with no dependence on the node."""
@@ -228,20 +238,12 @@ def _minmax(
     b_out = 0
     b_in = 0
     for oo in range(n_out):
-        o = o0 + outs[oo]
-        if o >= n_out:
-            o -= n_out
-        elif o < 0:
-            o += n_out
+        o = _wrap(o0 + outs[oo], n_out)
         inner = -1.0 if upper else 2.0
         i_in = 0
         dropped = False
         for ii in range(n_in):
-            c = i0 + ins[ii]
-            if c >= n_in:
-                c -= n_in
-            elif c < 0:
-                c += n_in
+            c = _wrap(i0 + ins[ii], n_in)
             a = o if upper else c
             e = c if upper else o
             if seen[a, e] != stamp:
