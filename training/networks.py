@@ -77,14 +77,20 @@ class LineOfSightExtractor(nn.Module):
     """SB3's ``MlpExtractor`` on the invariant features; the actor's latent carries the line of
     sight's unit vector (the last two features) on to :class:`RotatedHead`."""
 
-    def __init__(self, feature_dim: int, net_arch: Any, activation_fn: type[nn.Module]) -> None:
+    def __init__(
+        self,
+        feature_dim: int,
+        net_arch: Any,
+        activation_fn: type[nn.Module],
+        device: torch.device | str = "auto",
+    ) -> None:
         super().__init__()
         if feature_dim != _INVARIANTS + 2:
             raise ValueError(
                 f"LineOfSightExtractor needs LineOfSightFeatures ({_INVARIANTS + 2} features), "
                 f"got {feature_dim}"
             )
-        self.mlp = MlpExtractor(_INVARIANTS, net_arch, activation_fn, device="cpu")
+        self.mlp = MlpExtractor(_INVARIANTS, net_arch, activation_fn, device=device)
         self.latent_dim_pi = self.mlp.latent_dim_pi + 2
         self.latent_dim_vf = self.mlp.latent_dim_vf
 
@@ -128,7 +134,7 @@ class LineOfSightPolicy(ActorCriticPolicy):
 
     def _build_mlp_extractor(self) -> None:
         self.mlp_extractor = LineOfSightExtractor(
-            self.features_dim, self.net_arch, self.activation_fn
+            self.features_dim, self.net_arch, self.activation_fn, device=self.device
         )
 
     def _build(self, lr_schedule: Any) -> None:
