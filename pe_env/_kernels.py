@@ -211,6 +211,16 @@ def slide_end(px, py, ux, uy, a_norm, tau, vmax, k, em1, arctan, log1p):
 
 
 @_inline
+def _may_meet(px, py, ex, ey, r, speed_bound, t):
+    """Whether the agents may meet within ``t``: ``False`` proves they do not, the distance
+    staying above ``|d0| - speed_bound t`` (``speed_bound``: a bound of ``|vP| + |w|``)."""
+    reach = r + speed_bound * t
+    dx = ex - px
+    dy = ey - py
+    return dx * dx + dy * dy <= reach * reach
+
+
+@_inline
 def _place(i, m, sliding, x0, x1, x2, x3, ux, uy, a_norm, tau, k, vmax, out, rows, buf):
     """Row ``i``'s :func:`pursuer_start`: a finished motion into ``out[:, i]``, a slide left
     unfinished into column ``m`` of the slide buffer (its row in ``rows[m]``). Returns the
@@ -273,10 +283,7 @@ def step_rows(
         m = _place(i, m, sliding, x0, x1, x2, x3, ux, uy, a_norm, tau, k, vmax, out, rows, buf)
         out[4, i] = wx * t + ex  # eq. (et)
         out[5, i] = wy * t + ey
-        reach = r + (vmax_margin + w_bound) * t
-        dx = ex - px
-        dy = ey - py
-        close = dx * dx + dy * dy <= reach * reach
+        close = _may_meet(px, py, ex, ey, r, vmax_margin + w_bound, t)
         near[i] = close
         count += close
     return m, count
@@ -337,10 +344,7 @@ def step_one(state, thrust, velocity, u_scale, w_scale, t, vmax, r):
         w_bound = math.sqrt(wx * wx + wy * wy)
     px, py, vx, vy, ex, ey = state
     sliding, x0, x1, x2, x3, a_norm, tau, k = pursuer_start(px, py, vx, vy, ux, uy, t, vmax)
-    reach = r + (vmax * (1.0 + 1e-12) + w_bound) * t
-    dx = ex - px
-    dy = ey - py
-    near = dx * dx + dy * dy <= reach * reach
+    near = _may_meet(px, py, ex, ey, r, vmax * (1.0 + 1e-12) + w_bound, t)
     return (
         (x0, x1, x2, x3, wx * t + ex, wy * t + ey),
         near,

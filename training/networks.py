@@ -31,7 +31,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtractor
 from torch import nn
 
-from training.common import feature_scales
+from training.common import GameFeatures, feature_scales
 
 __all__ = ["POLICIES", "LineOfSightExtractor", "LineOfSightFeatures", "LineOfSightPolicy"]
 
@@ -149,6 +149,10 @@ class LineOfSightPolicy(ActorCriticPolicy):
         )
 
 
-POLICIES: dict[str, Any] = {"mlp": "MlpPolicy", "line_of_sight": LineOfSightPolicy}
-"""The ``policy`` setting of a configuration entry: SB3's ``MlpPolicy`` on
-:class:`training.common.GameFeatures` (``"mlp"``, the default) or :class:`LineOfSightPolicy`."""
+POLICIES: dict[str, tuple[Any, type[BaseFeaturesExtractor]]] = {
+    "mlp": ("MlpPolicy", GameFeatures),
+    "line_of_sight": (LineOfSightPolicy, LineOfSightFeatures),
+}
+"""The ``policy`` setting of a configuration entry, as ``(SB3 policy, features extractor)``:
+SB3's ``MlpPolicy`` on :class:`training.common.GameFeatures` (``"mlp"``, the default) or
+:class:`LineOfSightPolicy`."""

@@ -45,7 +45,6 @@ from pe_env.role_env import OTHER_ROLE
 from training.common import (
     SHAPINGS,
     CheckpointError,
-    GameFeatures,
     PPOPolicy,
     checkpoint_paths,
     load_ppo,
@@ -58,7 +57,7 @@ from training.common import (
     shaping_potential,
 )
 from training.imitation import check_pretrain, pretrain
-from training.networks import POLICIES, LineOfSightFeatures
+from training.networks import POLICIES
 
 HYPERPARAMS = Path(__file__).parent / "hyperparams" / "ppo.yml"
 ENV_IDS = {"pursuer": "pe_env/Pursuer-v1", "evader": "pe_env/Evader-v1"}
@@ -266,11 +265,9 @@ def build_model(config: dict[str, Any], env: Any, seed: int, tb_dir: Path | None
         if not lr.startswith("lin_"):
             raise SystemExit(f"learning_rate must be a number or 'lin_<x>', got {lr!r}")
         ppo["learning_rate"] = LinearSchedule(float(lr[4:]))
-    policy = POLICIES[config.get("policy", "mlp")]
+    policy, features = POLICIES[config.get("policy", "mlp")]
     policy_kwargs = dict(config.get("policy_kwargs") or {})
-    policy_kwargs["features_extractor_class"] = (
-        GameFeatures if policy == "MlpPolicy" else LineOfSightFeatures
-    )
+    policy_kwargs["features_extractor_class"] = features
     policy_kwargs["features_extractor_kwargs"] = dict(config.get("features") or {})
     return PPO(
         policy,

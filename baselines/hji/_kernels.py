@@ -173,7 +173,7 @@ def _wrap(c, n):
 def _captured(a_up, b_up, a_lo, b_lo, a, e, s, h):
     """Control pair ``(a, e)`` captures at fraction ``s`` of the step: its value is the Kruzkov
     cost ``1 - exp(-s h)`` of getting there, in both games, with no dependence on the node."""
-    cost = 1.0 - math.exp(-s * h)
+    cost = _capture_cost(s, h)
     a_up[a, e] = cost
     a_lo[a, e] = cost
     b_up[a, e] = 0.0
@@ -186,9 +186,19 @@ def _close_node(a_up, b_up, a_lo, b_lo, self_up, self_lo):
     changes, measured in time: ``dT = dW / (1 - W)``."""
     up = _solve_node(a_up, b_up, self_up, True)
     lo = _solve_node(a_lo, b_lo, self_lo, False)
-    change_up = abs(up - self_up) / max(1.0 - max(up, self_up), 1e-300)
-    change_lo = abs(lo - self_lo) / max(1.0 - max(lo, self_lo), 1e-300)
-    return up, lo, max(change_up, change_lo)
+    return up, lo, max(_time_change(up, self_up), _time_change(lo, self_lo))
+
+
+@nb.njit(cache=True, inline="always")
+def _time_change(new, old):
+    """A node's change of Kruzkov value ``W`` measured in time: ``dT = dW / (1 - W)``."""
+    return abs(new - old) / max(1.0 - max(new, old), 1e-300)
+
+
+@nb.njit(cache=True, inline="always")
+def _capture_cost(s, h):
+    """The Kruzkov cost ``1 - exp(-s h)`` of a capture at fraction ``s`` of the step."""
+    return 1.0 - math.exp(-s * h)
 
 
 @nb.njit(cache=True, inline="always")
@@ -201,7 +211,7 @@ def _pair(w, i, j, k, a, e, own, disp, vnew, evader_step, rho, r, q, du, vg, dv,
     y1 = evader_step[e, 1] - disp[j, k, a, 1]
     s = _segment_hit(rho, 0.0, x1, y1, r)
     if s >= 0.0:
-        return 1.0 - math.exp(-s * h), 0.0
+        return _capture_cost(s, h), 0.0
     vx = vnew[j, k, a, 0]
     vy = vnew[j, k, a, 1]
     rho1 = math.sqrt(x1 * x1 + y1 * y1)
@@ -373,8 +383,7 @@ def sweep3(
                 )  # fmt: skip
                 choice[i, j, k, 0] = ba
                 choice[i, j, k, 1] = be
-                # The change measured in time: dT = dW / (1 - W).
-                change = abs(new - own) / max(1.0 - max(new, own), 1e-300)
+                change = _time_change(new, own)
                 if change > worst:
                     worst = change
                 w[i, j, k] = new

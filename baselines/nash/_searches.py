@@ -213,6 +213,18 @@ def _finite_or(v, alt):
     return v if not math.isnan(v) else alt
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def vertex_step(c, h, f0, f1, f2, lo, hi):
+    """The vertex of the parabola through ``(c - h, f0), (c, f1), (c + h, f2)`` where it is
+    concave (else ``c``), the step at most ``h``, clamped to ``[lo, hi]``."""
+    den = f0 - 2.0 * f1 + f2
+    st = 0.5 * h * (f0 - f2) / den if den < 0.0 else 0.0
+    if not math.isfinite(st):
+        st = 0.0
+    st = min(max(st, -h), h)
+    return min(max(c + st, lo), hi)
+
+
 @njit(cache=True, error_model="numpy")
 def refine_extremum(fid, p, lo, hi, maximize, n_first, n_polish, f_first):
     """Extremum of ``fn(fid, ·, p)`` on ``[lo, hi]``: ``n_first`` equally spaced samples
@@ -238,12 +250,7 @@ def refine_extremum(fid, p, lo, hi, maximize, n_first, n_polish, f_first):
         f0 = _finite_or(sgn * fn(fid, x0, p), -INF)
         f1 = _finite_or(sgn * fn(fid, x1, p), -INF)
         f2 = _finite_or(sgn * fn(fid, x2, p), -INF)
-        den = f0 - 2.0 * f1 + f2
-        st = 0.5 * h * (f0 - f2) / den if den < 0.0 else 0.0
-        if not math.isfinite(st):
-            st = 0.0
-        st = min(max(st, -h), h)
-        xv = min(max(c + st, lo), hi)
+        xv = vertex_step(c, h, f0, f1, f2, lo, hi)
         fv = _finite_or(sgn * fn(fid, xv, p), -INF)
         # The first of the best among (x0, x1, x2, xv, best).
         bx, bf = x0, f0

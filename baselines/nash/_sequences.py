@@ -41,6 +41,7 @@ from baselines.nash._searches import (
     seq_eval,
     seq_param,
     stationary,
+    vertex_step,
 )
 from baselines.nash._tangency import (
     best_tangency,
@@ -115,12 +116,7 @@ def _refine_top(p, phi, br, tau, ok, n, per, j):
             g0 = fn(F_SEQ_TAU, c - h, p)
             g1 = fn(F_SEQ_TAU, c, p)
             g2 = fn(F_SEQ_TAU, c + h, p)
-            d2 = g0 - 2.0 * g1 + g2
-            st = 0.5 * h * (g0 - g2) / d2 if d2 < 0.0 else 0.0
-            if not math.isfinite(st):
-                st = 0.0
-            st = min(max(st, -h), h)
-            xv = min(max(c + st, lo), hi)
+            xv = vertex_step(c, h, g0, g1, g2, lo, hi)
             h = h * 0.02
         is_stat, _ = stationary(F_SEQ_TAU, p, xv, 1e-6 * (hi - lo))
     else:
