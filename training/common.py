@@ -242,16 +242,61 @@ def paper_table_state_potential(params: GameParams) -> Callable[[FloatArray], fl
     return table_state_potential(params, "paper")
 
 
+def feedback_potential(params: GameParams) -> Callable[[FloatArray], FloatArray]:
+    """``Φ(s) = -W(s)``: the feedback game's value (the midpoint of the HJI grid's bracket,
+    :func:`baselines.hji.feedback_value`) of ``(N, 6)`` states as a shaping potential; beyond the
+    grid's reach it extrapolates at the closing speed ``v̄P - v̄E``, as :class:`ValueTable` does.
+
+    Unlike the straight-line value, ``W`` knows that a pursuer coming in too fast is dodged: a
+    pass that will miss costs the pursuer (and pays the evader) at once in the shaped reward,
+    which is what a learner from scratch is slowest to find. Raises ``ValueError`` when none of
+    the shipped grids (``baselines/data/hji_*.npz``) serves ``params``."""
+    from baselines.hji.grid import Scale, resolve_grid
+    from baselines.hji.value import feedback_value
+
+    grid = resolve_grid(params, None)
+    reach = grid.rho_max / Scale.between(params, grid).length * (1.0 - 1e-9)
+    closing = params.pursuer_max_speed - params.evader_max_speed
+
+    def potential(states: FloatArray) -> FloatArray:
+        batch = np.array(states, dtype=np.float64).reshape(-1, 6)
+        d = batch[:, 4:6] - batch[:, 0:2]
+        r = np.hypot(d[:, 0], d[:, 1])
+        beyond = np.maximum(r - reach, 0.0)
+        far = beyond > 0.0
+        batch[far, 4:6] = batch[far, 0:2] + d[far] * (reach / r[far])[:, None]
+        speed = np.hypot(batch[:, 2], batch[:, 3])
+        over = speed > params.pursuer_max_speed
+        batch[over, 2:4] *= (params.pursuer_max_speed / speed[over])[:, None]
+        w = feedback_value(batch, params, grid)
+        return -(0.5 * (w.lower + w.upper) + beyond / closing)
+
+    return potential
+
+
+def feedback_state_potential(params: GameParams) -> Callable[[FloatArray], float]:
+    """:func:`feedback_potential` of one (6,) state (the parallel env's and the RLlib adapter's
+    ``reward_shaping``)."""
+    batched = feedback_potential(params)
+
+    def potential(state: FloatArray) -> float:
+        return float(batched(state)[0])
+
+    return potential
+
+
 SHAPINGS: dict[str, tuple[str, str] | None] = {
     "none": None,
     "line_table": ("table", "straight_line"),
     "line_value": ("value", "straight_line"),
     "nash_table": ("table", "paper"),
     "nash_value": ("value", "paper"),
+    "hji_table": ("table", "feedback"),
 }
 """The trainers' ``shaping`` settings: (tabulated or solved every call, value source).
 ``line_*``: the exact straight-line value of the environment's dynamics (the default,
-``line_table``); ``nash_*``: the paper's value, bang-coast pursuers."""
+``line_table``); ``nash_*``: the paper's value, bang-coast pursuers; ``hji_table``: the feedback
+game's value ``W`` from the shipped HJI grid (:func:`feedback_potential`)."""
 
 
 def shaping_potential(name: str, params: GameParams) -> Callable[[FloatArray], FloatArray] | None:
@@ -262,6 +307,8 @@ def shaping_potential(name: str, params: GameParams) -> Callable[[FloatArray], F
     if how is None:
         return None
     kind, source = how
+    if source == "feedback":
+        return feedback_potential(params)
     return (table_potential if kind == "table" else value_potential)(params, source)
 
 

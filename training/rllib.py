@@ -55,9 +55,11 @@ CHECKPOINT_PREFIX = "iter_"
 TABLE_POTENTIALS = {
     "line_table": "training.common:table_state_potential",
     "nash_table": "training.common:paper_table_state_potential",
+    "hji_table": "training.common:feedback_state_potential",
 }
 """The adapter's ``shaping`` (a potential factory) for each setting ``env.shaping``: the exact
-straight-line value tabulated (``line_table``) or the paper's (``nash_table``)."""
+straight-line value tabulated (``line_table``), the paper's (``nash_table``) or the feedback
+game's value from the HJI grid (``hji_table``)."""
 KNOWN_KEYS = {
     "opponent", "n_timesteps", "env", "model", "ppo", "env_runners", "learners", "checkpoint",
 }  # fmt: skip

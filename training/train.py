@@ -30,7 +30,7 @@ import shutil
 import signal
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -77,6 +77,23 @@ class LinearSchedule:
 
     def __repr__(self) -> str:
         return f"LinearSchedule({self.start}, {self.end})"
+
+
+class SpannedSchedule:
+    """A schedule stretched over ``horizon`` steps when a call of ``learn`` ends at ``total``:
+    SB3's ``progress_remaining`` of the call, ``1 - n / total``, becomes ``1 - n / horizon``, so
+    self-play's rounds anneal the learning rate once over all of them, not within each."""
+
+    def __init__(self, base: float | Callable[[float], float], total: int, horizon: int) -> None:
+        self.base, self.ratio = base, float(total) / float(horizon)
+
+    def __call__(self, progress_remaining: float) -> float:
+        if not callable(self.base):
+            return float(self.base)
+        return float(self.base(1.0 - (1.0 - progress_remaining) * self.ratio))
+
+    def __repr__(self) -> str:
+        return f"SpannedSchedule({self.base!r}, ratio={self.ratio:g})"
 
 
 class MixedPolicy:
@@ -245,7 +262,8 @@ def build_vec_env(
         )
     shaping = config.get("shaping", "none")
     if shaping != "none":
-        kwargs["reward_shaping"] = shaping_potential(shaping, params)
+        # the final game's potential (only hji_table reads the radius: its grid's game)
+        kwargs["reward_shaping"] = shaping_potential(shaping, final_params(config))
         kwargs["shaping_gamma"] = float(config["ppo"].get("gamma", 0.99))
     if not isinstance(opponent, (str, list, tuple)):
         opp = opponent
@@ -364,7 +382,7 @@ def _callback_class():
 
         def _on_step(self) -> bool:
             n = self.model.num_timesteps
-            radius = radius_at(self.run.config, n / self.run.total)
+            radius = radius_at(self.run.config, n / self.run.horizon)
             if radius is not None and radius != self.run.radius:
                 self.run.set_radius(self.training_env, radius)
             if n >= self.next_eval:
@@ -392,6 +410,7 @@ class Run:
         self.seed = seed
         self.dir = run_dir
         self.total = int(config["n_timesteps"])
+        self.horizon = self.total  # the curriculum's span (train_role's ``horizon``)
         self.opponent_label = opponent_label
         self.stop_requested = False
         self.radius: float | None = None
@@ -570,6 +589,7 @@ def train_role(
     steps: int | None = None,
     model: Any = None,
     overwrite: bool = False,
+    horizon: int | None = None,
 ) -> tuple[Any, Run, bool]:
     """Train (or continue) one role. Returns ``(model, run, interrupted)``.
 
@@ -577,17 +597,19 @@ def train_role(
     configured one (self-play); ``steps`` trains that
     many more steps instead of up to ``n_timesteps``; ``model`` continues a model in memory. A
     fresh run (no ``resume``, no ``model``) refuses a directory that holds a run unless
-    ``overwrite`` (which empties it); the directory is locked while training.
+    ``overwrite`` (which empties it); the directory is locked while training. ``horizon``: the
+    step count the curriculum and the learning rate's schedule span (default: the end of this
+    call; self-play passes the end of its last round, so both anneal once over all rounds).
     """
     with run_lock(run_dir):
         if resume is None and model is None:
             _start_clean(run_dir, overwrite)
         return _train_role(
-            role, config, seed, run_dir, resume, progress_bar, opponent, steps, model
+            role, config, seed, run_dir, resume, progress_bar, opponent, steps, model, horizon
         )
 
 
-def _train_role(role, config, seed, run_dir, resume, progress_bar, opponent, steps, model):
+def _train_role(role, config, seed, run_dir, resume, progress_bar, opponent, steps, model, horizon):
     import torch
 
     torch.set_num_threads(1)
@@ -607,8 +629,9 @@ def _train_role(role, config, seed, run_dir, resume, progress_bar, opponent, ste
         run.total = done + int(steps)
         config = dict(config, n_timesteps=run.total)
         run.config = config
+    run.horizon = max(int(horizon or run.total), 1)
     env_seed = seed + done  # a resumed run does not replay the episodes it has seen
-    env = build_vec_env(config, role, opponent or config["opponent"], env_seed, done / run.total)
+    env = build_vec_env(config, role, opponent or config["opponent"], env_seed, done / run.horizon)
     _seed_everything(env_seed)
     kick_start = model is None and config.get("pretrain") is not None
     if model is None:
@@ -616,13 +639,15 @@ def _train_role(role, config, seed, run_dir, resume, progress_bar, opponent, ste
     else:
         model.set_env(env)
         model.tensorboard_log = str(run_dir / "tb")
+    if horizon is not None:  # the learning rate's schedule spans the horizon too
+        model.lr_schedule = SpannedSchedule(model.learning_rate, run.total, run.horizon)
     # Saved with every checkpoint (an attribute of the model): which role and game it learns.
     model.pe_env = {
         "role": role,
         "env_id": ENV_IDS[role],
         "params": dataclasses.asdict(final_params(config)),
     }
-    run.radius = radius_at(config, done / run.total)
+    run.radius = radius_at(config, done / run.horizon)
     run.t0 = time.perf_counter()
     run.cpu0 = time.process_time()
     curve = run_dir / "curve.csv"
@@ -716,6 +741,18 @@ def resume_path(path: Path) -> Path:
     return path
 
 
+def self_play_config(
+    role: str, hyperparams: str | Path, overrides: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """``role``'s entry for self-play: its ``self_play.overrides`` (dotted keys, as ``--set``
+    takes them) applied first, then ``overrides`` (the command line's, which win)."""
+    entry = load_config(role, hyperparams)
+    extra = entry.get("self_play", {}).get("overrides") or {}
+    if not isinstance(extra, dict):
+        raise SystemExit(f"self_play.overrides must be a mapping, got {extra!r}")
+    return load_config(role, hyperparams, {**extra, **(overrides or {})})
+
+
 def self_play_opponents(frozen: Any, config: dict[str, Any]) -> Any:
     """The opponents of one self-play round: the other role's frozen policy in a fraction
     ``self_play.mix`` of the envs, the configured opponents in the rest (so that a role does not
@@ -746,11 +783,16 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
     """Alternating self-play: each round trains the pursuer against the evader's frozen latest
     policy, then the evader against the pursuer's. Round 0's opponents are the configured ones."""
     base = Path(args.run_dir)
-    configs = {role: load_config(role, args.hyperparams, overrides) for role in ENV_IDS}
+    configs = {role: self_play_config(role, args.hyperparams, overrides) for role in ENV_IDS}
     models: dict[str, Any] = {"pursuer": None, "evader": None}
     for role, init in (("pursuer", args.init_pursuer), ("evader", args.init_evader)):
         if init:
             models[role] = load_ppo(init)
+    # the curriculum (if any) anneals once over all rounds, not within each
+    horizon = {
+        role: (0 if model is None else int(model.num_timesteps)) + args.rounds * args.round_steps
+        for role, model in models.items()
+    }
     for k in range(args.rounds):
         for role in ("pursuer", "evader"):
             other = models[OTHER_ROLE[role]]
@@ -772,6 +814,7 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
                 steps=args.round_steps,
                 model=models[role],
                 overwrite=args.overwrite,
+                horizon=horizon[role],
             )
             save_atomic(models[role], base / role / f"round_{k}.zip")
             if interrupted:

@@ -145,7 +145,9 @@ def test_value_table_is_exact_on_its_grid_and_invariant(source: str) -> None:
 def test_a_shaping_setting_names_its_potential() -> None:
     from training.common import SHAPINGS, shaping_potential
 
-    assert set(SHAPINGS) == {"none", "line_table", "line_value", "nash_table", "nash_value"}
+    assert set(SHAPINGS) == {
+        "none", "line_table", "line_value", "nash_table", "nash_value", "hji_table",
+    }  # fmt: skip
     assert shaping_potential("none", DEFAULT_GAME) is None
     states = core.sample_initial_states(np.random.default_rng(3), DEFAULT_GAME, 5)
     solved = shaping_potential("line_value", DEFAULT_GAME)(states)
@@ -153,6 +155,26 @@ def test_a_shaping_setting_names_its_potential() -> None:
     np.testing.assert_allclose(tabled, solved, rtol=0.02)  # the table interpolates the value
     with pytest.raises(ValueError, match="line_table"):
         shaping_potential("exact", DEFAULT_GAME)
+
+
+def test_the_feedback_potential_is_minus_w_and_extrapolates_beyond_the_grid() -> None:
+    from baselines.hji import feedback_value
+    from training.common import shaping_potential
+
+    potential = shaping_potential("hji_table", DEFAULT_GAME)
+    states = core.sample_initial_states(np.random.default_rng(5), DEFAULT_GAME, 64)
+    w = feedback_value(states, DEFAULT_GAME)
+    np.testing.assert_allclose(potential(states), -(w.lower + w.upper) / 2, rtol=1e-12)
+    # a pursuer about to overshoot at its cap: W (it knows the dodge) far above the close range
+    overshoot = np.array([[0.0, 0.0, 2.0, 0.0, 0.6, 0.3]])
+    slow = np.array([[0.0, 0.0, 0.3, 0.15, 0.6, 0.3]])
+    assert potential(overshoot)[0] < potential(slow)[0] - 1.0
+    reach = feedback_value(np.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0]), DEFAULT_GAME).grid.rho_max
+    edge = np.array([[0.0, 0.0, 0.0, 0.0, reach, 0.0]])
+    far = edge + np.array([0.0, 0.0, 0.0, 0.0, 15.0, 0.0])  # beyond: the closing speed
+    assert potential(far)[0] == pytest.approx(potential(edge)[0] - 15.0 / 1.5, rel=1e-9)
+    with pytest.raises(ValueError, match="grid"):
+        shaping_potential("hji_table", DEFAULT_GAME.replace(evader_max_speed=0.4))
 
 
 def test_atomic_save_leaves_old_file_on_failure(tmp_path: Path, tiny_run: Path) -> None:

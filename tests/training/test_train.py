@@ -144,11 +144,13 @@ def test_self_play_alternates(tmp_path: Path) -> None:
 
 def test_self_play_mixes_frozen_and_configured_opponents() -> None:
     frozen = object()
-    pursuer = train.load_config("pursuer", train.HYPERPARAMS, {})
+    pursuer = train.load_config("pursuer", train.HYPERPARAMS, {"self_play.mix": 0.5})
     mixed = train.self_play_opponents(frozen, pursuer)
     fixed = pursuer["opponent"]
     assert mixed[len(mixed) - len(fixed) :] == fixed
     assert mixed[: len(mixed) - len(fixed)] == [frozen] * len(fixed)  # mix 0.5: half the envs
+    quarter = train.self_play_config("pursuer", train.HYPERPARAMS)  # the entry's 0.25
+    assert train.self_play_opponents(frozen, quarter) == [frozen, *quarter["opponent"]]
     evader = train.load_config("evader", train.HYPERPARAMS, {"self_play": {"mix": 0.25}})
     assert train.self_play_opponents(frozen, evader) == [frozen, evader["opponent"]]
     only = train.load_config("evader", train.HYPERPARAMS, {"self_play": {"mix": 1.0}})
@@ -157,6 +159,41 @@ def test_self_play_mixes_frozen_and_configured_opponents() -> None:
     bad = train.load_config("evader", train.HYPERPARAMS, {"self_play": {"mix": 0.0}})
     with pytest.raises(SystemExit, match=r"self_play\.mix"):
         train.self_play_opponents(frozen, bad)
+
+
+def test_self_play_entries_apply_their_overrides_under_the_command_lines(tmp_path: Path) -> None:
+    pursuer = train.self_play_config("pursuer", train.HYPERPARAMS)
+    extra = train.load_config("pursuer")["self_play"]["overrides"]
+    assert pursuer["opponent"] == extra["opponent"] != train.load_config("pursuer")["opponent"]
+    assert pursuer["curriculum"] == extra["curriculum"]
+    cli = train.self_play_config("pursuer", train.HYPERPARAMS, {"opponent": "pure_evasion"})
+    assert cli["opponent"] == "pure_evasion" and cli["curriculum"] == extra["curriculum"]
+    bad = tmp_path / "bad.yml"
+    entry = train.load_config("pursuer", overrides={"self_play": {"overrides": [1]}})
+    bad.write_text(__import__("yaml").safe_dump({"pe_env/Pursuer-v1": entry}))
+    with pytest.raises(SystemExit, match=r"self_play\.overrides must be a mapping"):
+        train.self_play_config("pursuer", bad)
+
+
+def test_a_horizon_spreads_the_curriculum_over_later_calls(tmp_path: Path) -> None:
+    config = train.load_config(
+        "pursuer",
+        overrides=train.parse_overrides(
+            [*TINY, "eval.freq=100000", "curriculum={start: 0.6, end: 0.2, fraction: 1.0}"]
+        ),
+    )
+    model, run, _ = train.train_role(
+        "pursuer", config, 0, tmp_path / "a", progress_bar=False, steps=1024, horizon=4096
+    )
+    assert run.radius == pytest.approx(0.6 - 0.4 * 1024 / 4096, abs=0.4 * 8 / 4096)
+    # the learning rate, lin_3e-4, anneals over the horizon too: 3/4 of it left, not 0
+    assert model.lr_schedule(model._current_progress_remaining) == pytest.approx(
+        3e-4 * (1 - model.num_timesteps / 4096)
+    )
+    _, run, _ = train.train_role(
+        "pursuer", config, 0, tmp_path / "a", progress_bar=False, steps=1024, model=model
+    )  # no horizon: the schedule ends with this call
+    assert run.radius == pytest.approx(0.2)
 
 
 def test_mixed_policy_rows_and_one_call_per_distinct_policy() -> None:

@@ -10,7 +10,8 @@
 #                 "line_table" interpolates the exact straight-line value from a table built at
 #                 start (about 1 s), "line_value" solves it every step (much slower training);
 #                 "nash_table" / "nash_value" the same with the paper's value (bang-coast
-#                 pursuers); "none": the raw -dt reward. Scores never include shaping.
+#                 pursuers); "hji_table": the feedback game's value W from the shipped HJI grid
+#                 (it knows the dodge); "none": the raw -dt reward. Scores never include shaping.
 #   curriculum    capture radius annealed linearly from `start` to `end` over the first `fraction`
 #                 of training (null: the env's radius throughout)
 #   env_kwargs    pe_env role-env arguments for training (params: GameParams fields)
@@ -26,7 +27,9 @@
 #                 >= `capture_target` (default 0.99) of the states; the evader's highest mean T/V
 #   checkpoint    every `freq` steps an atomic ckpt_<timesteps>.zip, keeping the last `keep`
 #   self_play     --self-play only: `mix` = fraction of the envs that play the other role's frozen
-#                 latest policy; the rest play `opponent` (1.0: the frozen policy only)
+#                 latest policy; the rest play `opponent` (1.0: the frozen policy only);
+#                 `overrides`: settings (dotted keys, as --set takes them) self-play applies over
+#                 the entry (the command line's --set wins)
 #   pretrain      null, or fit a fresh model to a teacher policy before PPO (training/imitation.py,
 #                 DAgger): {teacher: expert, rounds: 3, samples: 100000, noise: 0.3, epochs: 20,
 #                 batch_size: 1024, learning_rate: 1.0e-3} (each key optional)
@@ -71,7 +74,16 @@ pe_env/Pursuer-v1:
   # pursuer passes the evader and comes back; 64 states hold about 3 of them
   eval: {freq: 100000, n_states: 256, seed: 20261, max_time: 20.0, dt: 0.01}
   checkpoint: {freq: 100000, keep: 3}
-  self_play: {mix: 0.5}
+  # self-play from scratch (docs/training.md, "Self-play"): the frozen evader in a quarter of the
+  # envs, side_step among the rest (a dodger: the self-play evader does not learn to dodge), the
+  # radius annealed from 0.6 over the first 40% of all rounds
+  self_play:
+    mix: 0.25
+    overrides:
+      opponent: [side_step, pure_evasion, paper_open_loop]
+      curriculum: {start: 0.6, end: 0.2, fraction: 0.4}
+      policy: line_of_sight
+      eval.n_states: 64
   pretrain: null
 
 pe_env/Evader-v1:
@@ -106,5 +118,7 @@ pe_env/Evader-v1:
     sde_sample_freq: 8
   eval: {freq: 100000, n_states: 64, seed: 20261, max_time: 20.0, dt: 0.01}
   checkpoint: {freq: 100000, keep: 3}
-  self_play: {mix: 0.5}
+  self_play:
+    mix: 0.5
+    overrides: {policy: line_of_sight}
   pretrain: null
