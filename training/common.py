@@ -8,6 +8,7 @@ so a PPO policy sees in evaluation and as an opponent exactly what it saw as a l
 
 from __future__ import annotations
 
+import functools
 import os
 import re
 import zipfile
@@ -59,17 +60,28 @@ class CheckpointError(RuntimeError):
     """A checkpoint file that cannot be read (truncated, corrupt, or not a PPO checkpoint)."""
 
 
-def feature_scales(position_scale: float, speed_scale: float) -> tuple[float, float]:
-    """The features' ``(position_scale, speed_scale)`` as floats; ``ValueError`` unless both
-    are > 0."""
-    if not (position_scale > 0.0 and speed_scale > 0.0):
-        raise ValueError(
-            f"position_scale ({position_scale}) and speed_scale ({speed_scale}) must be > 0"
-        )
-    return float(position_scale), float(speed_scale)
+class ScaledFeatures(BaseFeaturesExtractor):
+    """A parameter-free features extractor of the observation ``(dx, dy, vPx, vPy)`` with fixed
+    ``position_scale`` and ``speed_scale`` (``ValueError`` unless both are > 0), stored in the
+    checkpoint with the policy; a subclass sets ``FEATURES`` (its width) and ``forward``."""
+
+    FEATURES: int
+
+    def __init__(
+        self,
+        observation_space: gym.spaces.Box,
+        position_scale: float = 5.0,
+        speed_scale: float = 2.0,
+    ) -> None:
+        if not (position_scale > 0.0 and speed_scale > 0.0):
+            raise ValueError(
+                f"position_scale ({position_scale}) and speed_scale ({speed_scale}) must be > 0"
+            )
+        super().__init__(observation_space, features_dim=self.FEATURES)
+        self.position_scale, self.speed_scale = float(position_scale), float(speed_scale)
 
 
-class GameFeatures(BaseFeaturesExtractor):
+class GameFeatures(ScaledFeatures):
     """Fixed (parameter-free) scaling of the observation ``(dx, dy, vPx, vPy)`` for the MLP.
 
     Features, 7 per observation: ``dx / position_scale``, ``dy / position_scale``,
@@ -78,14 +90,7 @@ class GameFeatures(BaseFeaturesExtractor):
     model acts on raw env observations with no separate normalisation file.
     """
 
-    def __init__(
-        self,
-        observation_space: gym.spaces.Box,
-        position_scale: float = 5.0,
-        speed_scale: float = 2.0,
-    ) -> None:
-        super().__init__(observation_space, features_dim=7)
-        self.position_scale, self.speed_scale = feature_scales(position_scale, speed_scale)
+    FEATURES = 7
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         d = observations[..., 0:2]
@@ -285,31 +290,27 @@ def feedback_state_potential(params: GameParams) -> Callable[[FloatArray], float
     return potential
 
 
-SHAPINGS: dict[str, tuple[str, str] | None] = {
+SHAPINGS: dict[str, Callable[[GameParams], Callable[[FloatArray], FloatArray]] | None] = {
     "none": None,
-    "line_table": ("table", "straight_line"),
-    "line_value": ("value", "straight_line"),
-    "nash_table": ("table", "paper"),
-    "nash_value": ("value", "paper"),
-    "hji_table": ("table", "feedback"),
+    "line_table": functools.partial(table_potential, source="straight_line"),
+    "line_value": functools.partial(value_potential, source="straight_line"),
+    "nash_table": functools.partial(table_potential, source="paper"),
+    "nash_value": functools.partial(value_potential, source="paper"),
+    "hji_table": feedback_potential,
 }
-"""The trainers' ``shaping`` settings: (tabulated or solved every call, value source).
-``line_*``: the exact straight-line value of the environment's dynamics (the default,
-``line_table``); ``nash_*``: the paper's value, bang-coast pursuers; ``hji_table``: the feedback
-game's value ``W`` from the shipped HJI grid (:func:`feedback_potential`)."""
+"""The trainers' ``shaping`` settings, each the factory of its batched potential (of the game's
+parameters). ``line_*``: the exact straight-line value of the environment's dynamics (the
+default, ``line_table``), tabulated or solved at every call; ``nash_*``: the paper's value,
+bang-coast pursuers; ``hji_table``: the feedback game's value ``W`` from the shipped HJI grid
+(:func:`feedback_potential`)."""
 
 
 def shaping_potential(name: str, params: GameParams) -> Callable[[FloatArray], FloatArray] | None:
     """The batched potential of a :data:`SHAPINGS` setting (None for ``"none"``)."""
     if name not in SHAPINGS:
         raise ValueError(f"shaping must be one of {tuple(SHAPINGS)}, got {name!r}")
-    how = SHAPINGS[name]
-    if how is None:
-        return None
-    kind, source = how
-    if source == "feedback":
-        return feedback_potential(params)
-    return (table_potential if kind == "table" else value_potential)(params, source)
+    factory = SHAPINGS[name]
+    return None if factory is None else factory(params)
 
 
 # ---- checkpoints ------------------------------------------------------------------------------

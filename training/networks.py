@@ -25,32 +25,24 @@ from __future__ import annotations
 
 from typing import Any
 
-import gymnasium as gym
 import torch
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtractor
 from torch import nn
 
-from training.common import GameFeatures, feature_scales
+from training.common import GameFeatures, ScaledFeatures
 
 __all__ = ["POLICIES", "LineOfSightExtractor", "LineOfSightFeatures", "LineOfSightPolicy"]
 
 _INVARIANTS = 4  # log r, r, v_par, v_perp; then the unit vector (cos, sin)
 
 
-class LineOfSightFeatures(BaseFeaturesExtractor):
+class LineOfSightFeatures(ScaledFeatures):
     """``(log(max(r, 1e-3)), r / position_scale, v_par / speed_scale, v_perp / speed_scale,
     cos, sin)`` of observations ``(dx, dy, vPx, vPy)``, with ``(cos, sin) = (dx, dy) / r`` (the
     x axis at ``r = 0``). Parameter-free; the scales are stored in the checkpoint."""
 
-    def __init__(
-        self,
-        observation_space: gym.spaces.Box,
-        position_scale: float = 5.0,
-        speed_scale: float = 2.0,
-    ) -> None:
-        super().__init__(observation_space, features_dim=_INVARIANTS + 2)
-        self.position_scale, self.speed_scale = feature_scales(position_scale, speed_scale)
+    FEATURES = _INVARIANTS + 2
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         dx, dy = observations[..., 0], observations[..., 1]
