@@ -39,7 +39,7 @@ import numpy.typing as npt
 import yaml
 
 from pe_env import core
-from pe_env.params import GameParams
+from pe_env.params import GameParams, quiet_construction
 from pe_env.policy import Policy
 from pe_env.role_env import OTHER_ROLE
 from training.common import (
@@ -432,7 +432,9 @@ class Run:
 
     def set_radius(self, env: Any, radius: float) -> None:
         params = env.get_attr("params")[0]
-        env.set_attr("params", dataclasses.replace(params, capture_radius=radius))
+        # the curriculum's start warned if it is below the side-step radius; its steps do not
+        with quiet_construction():
+            env.set_attr("params", dataclasses.replace(params, capture_radius=radius))
         self.radius = radius
 
     def validate(self, model: Any, logger: Any = None) -> dict[str, float]:
@@ -754,21 +756,35 @@ def self_play_config(
 
 
 def self_play_opponents(frozen: Any, config: dict[str, Any]) -> Any:
-    """The opponents of one self-play round: the other role's frozen policy in a fraction
+    """The opponents of one self-play round: the other role's frozen policies in a fraction
     ``self_play.mix`` of the envs, the configured opponents in the rest (so that a role does not
-    forget how to play them while it chases the other's latest policy). ``None`` before the other
-    role has a policy (round 0 plays the configured opponents only)."""
-    if frozen is None:
+    forget how to play them while it chases the other's latest policy). ``frozen``: one policy,
+    or a list of them (a pool of the other role's latest rounds, ``self_play.pool``), which share
+    the mix equally. ``None`` before the other role has a policy (round 0 plays the configured
+    opponents only)."""
+    pool = list(frozen) if isinstance(frozen, (list, tuple)) else [frozen]
+    if frozen is None or not pool:
         return None
     mix = float(config.get("self_play", {}).get("mix", 1.0))
     if not 0.0 < mix <= 1.0:
         raise SystemExit(f"self_play.mix must be in (0, 1], got {mix}")
     if mix == 1.0:
-        return frozen
+        return pool[0] if len(pool) == 1 else pool
     spec = config["opponent"]
     fixed = list(spec) if isinstance(spec, (list, tuple)) else [spec]
     copies = max(1, round(mix / (1.0 - mix) * len(fixed)))
-    return [frozen] * copies + fixed
+    # each pooled policy `copies` times and each configured opponent len(pool) times: the pool
+    # keeps the share of one frozen policy
+    return [policy for policy in pool for _ in range(copies)] + fixed * len(pool)
+
+
+def self_play_pool(config: dict[str, Any]) -> int:
+    """``self_play.pool``: against how many of the other role's latest rounds a role trains
+    (default 1: the latest only)."""
+    pool = config.get("self_play", {}).get("pool", 1)
+    if isinstance(pool, bool) or not isinstance(pool, int) or pool < 1:
+        raise SystemExit(f"self_play.pool must be an integer >= 1, got {pool!r}")
+    return pool
 
 
 def _describe(opponent: Any, config: dict[str, Any]) -> str:
@@ -781,7 +797,8 @@ def _describe(opponent: Any, config: dict[str, Any]) -> str:
 
 def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
     """Alternating self-play: each round trains the pursuer against the evader's frozen latest
-    policy, then the evader against the pursuer's. Round 0's opponents are the configured ones."""
+    policy (with ``self_play.pool``, its latest rounds), then the evader against the pursuer's.
+    Round 0's opponents are the configured ones."""
     base = Path(args.run_dir)
     configs = {role: self_play_config(role, args.hyperparams, overrides) for role in ENV_IDS}
     models: dict[str, Any] = {"pursuer": None, "evader": None}
@@ -793,14 +810,20 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
         role: (0 if model is None else int(model.num_timesteps)) + args.rounds * args.round_steps
         for role, model in models.items()
     }
+    pools = {role: self_play_pool(configs[role]) for role in ENV_IDS}
+    # each role's rounds' checkpoints (the last is the live model; the earlier ones are reloaded)
+    past: dict[str, list[Path]] = {role: [] for role in ENV_IDS}
     for k in range(args.rounds):
         for role in ("pursuer", "evader"):
-            other = models[OTHER_ROLE[role]]
-            frozen = (
-                None
-                if other is None
-                else PPOPolicy(other, OTHER_ROLE[role], name=f"ppo_{OTHER_ROLE[role]}")
-            )
+            name = OTHER_ROLE[role]
+            other = models[name]
+            frozen = None
+            if other is not None:
+                earlier = past[name][:-1][max(0, len(past[name]) - pools[role]) :]
+                frozen = [  # the latest first: the round validates against it
+                    PPOPolicy(other, name, name=f"ppo_{name}"),
+                    *(PPOPolicy(path, name, name=f"ppo_{name}_{path.stem}") for path in earlier),
+                ]
             opponent = self_play_opponents(frozen, configs[role])
             label = _describe(opponent, configs[role])
             print(f"self-play round {k}: {role} vs {label}", flush=True)
@@ -817,6 +840,7 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
                 horizon=horizon[role],
             )
             save_atomic(models[role], base / role / f"round_{k}.zip")
+            past[role].append(base / role / f"round_{k}.zip")
             if interrupted:
                 return
         if args.gap_states >= 0:

@@ -161,6 +161,59 @@ def test_self_play_mixes_frozen_and_configured_opponents() -> None:
         train.self_play_opponents(frozen, bad)
 
 
+def test_a_self_play_pool_shares_the_frozen_share_among_its_policies() -> None:
+    older, latest = object(), object()
+    pursuer = train.self_play_config("pursuer", train.HYPERPARAMS)  # mix 0.25, 3 opponents
+    fixed = pursuer["opponent"]
+    assert train.self_play_opponents([latest], pursuer) == [latest, *fixed]
+    pooled = train.self_play_opponents([latest, older], pursuer)
+    assert pooled == [latest, older, *fixed, *fixed]
+    assert (pooled.count(older), pooled.count(latest)) == (1, 1)  # together a quarter
+    only = train.load_config("evader", train.HYPERPARAMS, {"self_play": {"mix": 1.0}})
+    assert train.self_play_opponents([latest, older], only) == [latest, older]
+    assert train.self_play_opponents([], pursuer) is None
+    assert train.self_play_pool(pursuer) == 1
+    assert train.self_play_pool({"self_play": {"pool": 3}}) == 3
+    for bad in (0, 1.5, True, "2"):
+        with pytest.raises(SystemExit, match=r"self_play\.pool"):
+            train.self_play_pool({"self_play": {"pool": bad}})
+
+
+def test_self_play_trains_each_role_against_the_pool_of_the_other_roles_rounds(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    played: list[tuple[str, list[str]]] = []
+
+    def fake_train_role(role, config, seed, run_dir, opponent=None, **kwargs):
+        names = [] if opponent is None else [getattr(o, "name", o) for o in opponent]
+        played.append((role, names))
+        return f"{role}@{len(played)}", None, False
+
+    class FakePolicy:
+        def __init__(self, model, role, name="ppo"):
+            self.model, self.name = model, name
+
+    monkeypatch.setattr(train, "train_role", fake_train_role)
+    monkeypatch.setattr(train, "PPOPolicy", FakePolicy)
+    monkeypatch.setattr(train, "save_atomic", lambda model, path: path)
+    rc = train.main(
+        ["--self-play", "--rounds", "3", "--round-steps", "8", "--run-dir", str(tmp_path),
+         "--gap-states", "-1", "--no-progress", "--set", "self_play.pool=2", "self_play.mix=0.5"]
+    )  # fmt: skip
+    assert rc == 0
+    # each frozen policy's first place in the list (mix 0.5: repeated as often as the others)
+    frozen = [list(dict.fromkeys(n for n in names if n.startswith("ppo_"))) for _, names in played]
+    assert [role for role, _ in played] == ["pursuer", "evader"] * 3
+    assert frozen == [
+        [],  # round 0: the configured evaders only
+        ["ppo_pursuer"],
+        ["ppo_evader"],  # the evader has one round so far
+        ["ppo_pursuer", "ppo_pursuer_round_0"],  # the latest first, then the one before
+        ["ppo_evader", "ppo_evader_round_0"],
+        ["ppo_pursuer", "ppo_pursuer_round_1"],  # a pool of 2: round 0 has left it
+    ]
+
+
 def test_self_play_entries_apply_their_overrides_under_the_command_lines(tmp_path: Path) -> None:
     pursuer = train.self_play_config("pursuer", train.HYPERPARAMS)
     extra = train.load_config("pursuer")["self_play"]["overrides"]

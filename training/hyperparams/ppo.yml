@@ -29,7 +29,8 @@
 #   self_play     --self-play only: `mix` = fraction of the envs that play the other role's frozen
 #                 latest policy; the rest play `opponent` (1.0: the frozen policy only);
 #                 `overrides`: settings (dotted keys, as --set takes them) self-play applies over
-#                 the entry (the command line's --set wins)
+#                 the entry (the command line's --set wins); `pool` (default 1): how many of the
+#                 other role's latest rounds share the frozen envs (a league of past opponents)
 #   pretrain      null, or fit a fresh model to a teacher policy before PPO (training/imitation.py,
 #                 DAgger): {teacher: expert, rounds: 3, samples: 100000, noise: 0.3, epochs: 20,
 #                 batch_size: 1024, learning_rate: 1.0e-3} (each key optional)
