@@ -235,6 +235,12 @@ def radius_at(config: dict[str, Any], progress: float) -> float | None:
     return float(curriculum["start"]) + (float(curriculum["end"]) - float(curriculum["start"])) * x
 
 
+def configured_opponents(config: dict[str, Any]) -> list[Any]:
+    """The entry's ``opponent`` as a list (one name or checkpoint, or several)."""
+    spec = config["opponent"]
+    return list(spec) if isinstance(spec, (list, tuple)) else [spec]
+
+
 def build_opponent(spec: Any, role: str, params: GameParams, dt: float) -> Policy:
     if isinstance(spec, (list, tuple)):
         policies = [make_opponent(s, OTHER_ROLE[role], params, dt) for s in spec]
@@ -415,6 +421,9 @@ class Run:
         self.stop_requested = False
         self.radius: float | None = None
         self.best: dict[str, float] | None = None
+        # the best validation of this call alone, saved to `call_best_path` where one is given
+        self.call_best: dict[str, float] | None = None
+        self.call_best_path: Path | None = None
         self.params = final_params(config)
         self.dt = float(config["eval"].get("dt", config["env_kwargs"].get("dt", 0.01)))
         self.capture_target = float(config["eval"].get("capture_target", CAPTURE_TARGET))
@@ -442,8 +451,7 @@ class Run:
         learner = PPOPolicy(model, self.role)
         opponent = self.val_opponent
         if opponent is None:
-            spec = self.config["opponent"]
-            opponent = spec[0] if isinstance(spec, (list, tuple)) else spec
+            opponent = configured_opponents(self.config)[0]
         max_time = float(self.config["eval"]["max_time"])
         pair = (learner, opponent) if self.role == "pursuer" else (opponent, learner)
         result = play_batch(*pair, self.val_states, self.params, self.dt, max_time)
@@ -470,6 +478,11 @@ class Run:
         if is_better(self.role, scores, self.best, self.capture_target):
             self.best = scores
             save_atomic(model, self.dir / "best.zip")
+        if self.call_best_path is not None and is_better(
+            self.role, scores, self.call_best, self.capture_target
+        ):
+            self.call_best = scores
+            save_atomic(model, self.call_best_path)
         took = time.perf_counter() - start
         print(
             f"[{self.role} {model.num_timesteps}] capture {scores['capture_rate']:.3f} "
@@ -592,6 +605,8 @@ def train_role(
     model: Any = None,
     overwrite: bool = False,
     horizon: int | None = None,
+    validation: Any = None,
+    call_best: Path | None = None,
 ) -> tuple[Any, Run, bool]:
     """Train (or continue) one role. Returns ``(model, run, interrupted)``.
 
@@ -602,16 +617,23 @@ def train_role(
     ``overwrite`` (which empties it); the directory is locked while training. ``horizon``: the
     step count the curriculum and the learning rate's schedule span (default: the end of this
     call; self-play passes the end of its last round, so both anneal once over all rounds).
+    ``validation``: the opponent validated against (default: ``opponent``'s first, else the
+    configured first); ``call_best``: where to save the best validated model of this call alone
+    (``run.call_best`` its scores).
     """
     with run_lock(run_dir):
         if resume is None and model is None:
             _start_clean(run_dir, overwrite)
         return _train_role(
-            role, config, seed, run_dir, resume, progress_bar, opponent, steps, model, horizon
-        )
+            role, config, seed, run_dir, resume, progress_bar, opponent, steps, model, horizon,
+            validation, call_best,
+        )  # fmt: skip
 
 
-def _train_role(role, config, seed, run_dir, resume, progress_bar, opponent, steps, model, horizon):
+def _train_role(
+    role, config, seed, run_dir, resume, progress_bar, opponent, steps, model, horizon, validation,
+    call_best,
+):  # fmt: skip
     import torch
 
     torch.set_num_threads(1)
@@ -622,6 +644,9 @@ def _train_role(role, config, seed, run_dir, resume, progress_bar, opponent, ste
     run = Run(role, config, seed, run_dir, label)
     if lead is not None:
         run.val_opponent = lead
+    if validation is not None:
+        run.val_opponent = validation
+    run.call_best_path = call_best
     if resume is not None:
         model = load_ppo(resume)  # a CheckpointError here leaves the run directory untouched
         if model.observation_space.shape != (core.OBSERVATION_SIZE,):
@@ -770,8 +795,7 @@ def self_play_opponents(frozen: Any, config: dict[str, Any]) -> Any:
         raise SystemExit(f"self_play.mix must be in (0, 1], got {mix}")
     if mix == 1.0:
         return pool[0] if len(pool) == 1 else pool
-    spec = config["opponent"]
-    fixed = list(spec) if isinstance(spec, (list, tuple)) else [spec]
+    fixed = configured_opponents(config)
     copies = max(1, round(mix / (1.0 - mix) * len(fixed)))
     # each pooled policy `copies` times and each configured opponent len(pool) times: the pool
     # keeps the share of one frozen policy
@@ -785,6 +809,21 @@ def self_play_pool(config: dict[str, Any]) -> int:
     if isinstance(pool, bool) or not isinstance(pool, int) or pool < 1:
         raise SystemExit(f"self_play.pool must be an integer >= 1, got {pool!r}")
     return pool
+
+
+# self_play's choices, the default first
+SELF_PLAY_CHOICES = {"keep": ("last", "best"), "validate": ("frozen", "configured")}
+
+
+def self_play_option(config: dict[str, Any], key: str) -> str:
+    """``self_play.keep``: the model a round hands on, ``"last"`` (its end) or ``"best"`` (its
+    best validated checkpoint); ``self_play.validate``: a round validates against the other
+    role's ``"frozen"`` latest policy or the ``"configured"`` first opponent."""
+    choices = SELF_PLAY_CHOICES[key]
+    value = config.get("self_play", {}).get(key, choices[0])
+    if value not in choices:
+        raise SystemExit(f"self_play.{key} must be one of {list(choices)}, got {value!r}")
+    return value
 
 
 def _describe(opponent: Any, config: dict[str, Any]) -> str:
@@ -827,7 +866,10 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
             opponent = self_play_opponents(frozen, configs[role])
             label = _describe(opponent, configs[role])
             print(f"self-play round {k}: {role} vs {label}", flush=True)
-            models[role], _, interrupted = train_role(
+            by_configured = self_play_option(configs[role], "validate") == "configured"
+            keep_best = self_play_option(configs[role], "keep") == "best"
+            round_best = base / role / "round_best.zip"
+            models[role], run, interrupted = train_role(
                 role,
                 configs[role],
                 args.seed + 1000 * k,
@@ -838,7 +880,11 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
                 model=models[role],
                 overwrite=args.overwrite,
                 horizon=horizon[role],
+                validation=configured_opponents(configs[role])[0] if by_configured else None,
+                call_best=round_best if keep_best else None,
             )
+            if keep_best and not interrupted and run.call_best is not None:
+                models[role] = load_ppo(round_best)  # the round's best validated checkpoint
             save_atomic(models[role], base / role / f"round_{k}.zip")
             past[role].append(base / role / f"round_{k}.zip")
             if interrupted:

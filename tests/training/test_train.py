@@ -121,6 +121,7 @@ def test_self_play_alternates(tmp_path: Path) -> None:
     overrides = [s for s in TINY if not s.startswith("eval.freq")] + [
         "eval.freq=100000",
         "shaping=none",
+        # the shipped self_play.keep=best, one validation a round (its end): its best is its end
     ]
     rc = train.main(
         ["--self-play", "--rounds", "1", "--round-steps", "1024", "--run-dir", str(run_dir),
@@ -134,6 +135,7 @@ def test_self_play_alternates(tmp_path: Path) -> None:
     assert 0.0 <= values["mean"] <= values["max"] and values["scenario_II"] >= 0.0
     for role in ("pursuer", "evader"):
         assert load_ppo(run_dir / role / "round_0.zip").num_timesteps == 1024
+        assert load_ppo(run_dir / role / "round_best.zip").num_timesteps == 1024
     # round 0: the pursuer against the configured evaders, then the evader against that pursuer
     assert json.loads((run_dir / "pursuer" / "run.json").read_text())["opponent"].startswith("[")
     assert json.loads((run_dir / "evader" / "run.json").read_text())["opponent"] == "ppo_pursuer"
@@ -172,7 +174,8 @@ def test_a_self_play_pool_shares_the_frozen_share_among_its_policies() -> None:
     only = train.load_config("evader", train.HYPERPARAMS, {"self_play": {"mix": 1.0}})
     assert train.self_play_opponents([latest, older], only) == [latest, older]
     assert train.self_play_opponents([], pursuer) is None
-    assert train.self_play_pool(pursuer) == 1
+    assert train.self_play_pool(pursuer) == 3  # the shipped entry's league
+    assert train.self_play_pool({}) == 1
     assert train.self_play_pool({"self_play": {"pool": 3}}) == 3
     for bad in (0, 1.5, True, "2"):
         with pytest.raises(SystemExit, match=r"self_play\.pool"):
@@ -184,10 +187,13 @@ def test_self_play_trains_each_role_against_the_pool_of_the_other_roles_rounds(
 ) -> None:
     played: list[tuple[str, list[str]]] = []
 
+    class FakeRun:
+        call_best = None  # no best validation: each round hands on its last model
+
     def fake_train_role(role, config, seed, run_dir, opponent=None, **kwargs):
         names = [] if opponent is None else [getattr(o, "name", o) for o in opponent]
         played.append((role, names))
-        return f"{role}@{len(played)}", None, False
+        return f"{role}@{len(played)}", FakeRun(), False
 
     class FakePolicy:
         def __init__(self, model, role, name="ppo"):
@@ -212,6 +218,51 @@ def test_self_play_trains_each_role_against_the_pool_of_the_other_roles_rounds(
         ["ppo_evader", "ppo_evader_round_0"],
         ["ppo_pursuer", "ppo_pursuer_round_1"],  # a pool of 2: round 0 has left it
     ]
+
+
+def test_self_play_can_hand_on_each_rounds_best_checkpoint_validated_by_the_configured(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls: list[dict] = []
+
+    class FakeRun:
+        call_best = (1.0,)  # a round with a best validation
+
+    def fake_train_role(role, config, seed, run_dir, **kwargs):
+        calls.append({"role": role, **kwargs})
+        return f"{role}@{len(calls)}", FakeRun(), False
+
+    class FakePolicy:
+        def __init__(self, model, role, name="ppo"):
+            self.model, self.name = model, name
+
+    saved: dict[str, object] = {}
+    monkeypatch.setattr(train, "train_role", fake_train_role)
+    monkeypatch.setattr(train, "PPOPolicy", FakePolicy)
+    monkeypatch.setattr(
+        train,
+        "save_atomic",
+        lambda model, path: saved.setdefault(f"{path.parent.name}/{path.name}", model),
+    )
+    monkeypatch.setattr(train, "load_ppo", lambda path: f"best of {path.parent.name}")
+    rc = train.main(
+        ["--self-play", "--rounds", "2", "--round-steps", "8", "--run-dir", str(tmp_path),
+         "--gap-states", "-1", "--no-progress", "--set", "self_play.keep=best",
+         "self_play.validate=configured"]
+    )  # fmt: skip
+    assert rc == 0
+    pursuer = train.self_play_config("pursuer", train.HYPERPARAMS)
+    assert [c["validation"] for c in calls[:2]] == [pursuer["opponent"][0], "paper_replanned"]
+    assert [c["call_best"].name for c in calls] == ["round_best.zip"] * 4
+    # the next round plays, and the round's checkpoint is, the round's best: not the last model
+    assert calls[2]["opponent"][0].model == "best of evader"
+    assert calls[2]["model"] == "best of pursuer"
+    assert saved["pursuer/round_0.zip"] == "best of pursuer"
+    assert saved["evader/round_0.zip"] == "best of evader"
+    for key, choices in train.SELF_PLAY_CHOICES.items():
+        assert train.self_play_option({}, key) == choices[0]
+        with pytest.raises(SystemExit, match=rf"self_play\.{key}"):
+            train.self_play_option({"self_play": {key: "sometimes"}}, key)
 
 
 def test_self_play_entries_apply_their_overrides_under_the_command_lines(tmp_path: Path) -> None:

@@ -30,7 +30,10 @@
 #                 latest policy; the rest play `opponent` (1.0: the frozen policy only);
 #                 `overrides`: settings (dotted keys, as --set takes them) self-play applies over
 #                 the entry (the command line's --set wins); `pool` (default 1): how many of the
-#                 other role's latest rounds share the frozen envs (a league of past opponents)
+#                 other role's latest rounds share the frozen envs (a league of past opponents);
+#                 `keep`: "last" (default) or "best", the round's best validated checkpoint goes
+#                 on to the next round; `validate`: "frozen" (default; the other role's latest
+#                 policy) or "configured" (the first configured opponent)
 #   pretrain      null, or fit a fresh model to a teacher policy before PPO (training/imitation.py,
 #                 DAgger): {teacher: expert, rounds: 3, samples: 100000, noise: 0.3, epochs: 20,
 #                 batch_size: 1024, learning_rate: 1.0e-3} (each key optional)
@@ -80,11 +83,15 @@ pe_env/Pursuer-v1:
   # radius annealed from 0.6 over the first 40% of all rounds
   self_play:
     mix: 0.25
+    pool: 3           # the evader's latest 3 rounds
+    keep: best        # each round hands on its best checkpoint, validated against side_step
+    validate: configured
     overrides:
       opponent: [side_step, pure_evasion, paper_open_loop]
       curriculum: {start: 0.6, end: 0.2, fraction: 0.4}
       policy: line_of_sight
       eval.n_states: 64
+      eval.freq: 50000
   pretrain: null
 
 pe_env/Evader-v1:
@@ -119,7 +126,16 @@ pe_env/Evader-v1:
     sde_sample_freq: 8
   eval: {freq: 100000, n_states: 64, seed: 20261, max_time: 20.0, dt: 0.01}
   checkpoint: {freq: 100000, keep: 3}
+  # self-play: the radius annealed up from 0.1, below the side-step radius (0.125), where a
+  # dodge always works: the evader learns to dodge, which the pursuer must then learn to catch
   self_play:
     mix: 0.5
-    overrides: {policy: line_of_sight}
+    pool: 3
+    keep: best        # validated against paper_replanned
+    validate: configured
+    overrides:
+      policy: line_of_sight
+      shaping: hji_table
+      curriculum: {start: 0.1, end: 0.2, fraction: 0.4}
+      eval.freq: 50000
   pretrain: null
