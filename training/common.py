@@ -234,7 +234,11 @@ def table_state_potential(
 ) -> Callable[[FloatArray], float]:
     """``Φ(s) = -V(s)`` of one (6,) state from a :class:`ValueTable` (the parallel env's and the
     RLlib adapter's ``reward_shaping``)."""
-    batched = table_potential(params, source)
+    return _one_state(table_potential(params, source))
+
+
+def _one_state(batched: Callable[[FloatArray], FloatArray]) -> Callable[[FloatArray], float]:
+    """The potential of one (6,) state (a float) from a batched one."""
 
     def potential(state: FloatArray) -> float:
         return float(batched(state)[0])
@@ -282,12 +286,7 @@ def feedback_potential(params: GameParams) -> Callable[[FloatArray], FloatArray]
 def feedback_state_potential(params: GameParams) -> Callable[[FloatArray], float]:
     """:func:`feedback_potential` of one (6,) state (the parallel env's and the RLlib adapter's
     ``reward_shaping``)."""
-    batched = feedback_potential(params)
-
-    def potential(state: FloatArray) -> float:
-        return float(batched(state)[0])
-
-    return potential
+    return _one_state(feedback_potential(params))
 
 
 SHAPINGS: dict[str, Callable[[GameParams], Callable[[FloatArray], FloatArray]] | None] = {

@@ -642,10 +642,7 @@ def _train_role(
     lead = opponent[0] if isinstance(opponent, list) else opponent
     label = getattr(lead, "name", None) or str(config["opponent"])
     run = Run(role, config, seed, run_dir, label)
-    if lead is not None:
-        run.val_opponent = lead
-    if validation is not None:
-        run.val_opponent = validation
+    run.val_opponent = validation if validation is not None else lead
     run.call_best_path = call_best
     if resume is not None:
         model = load_ppo(resume)  # a CheckpointError here leaves the run directory untouched
@@ -849,7 +846,19 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
         role: (0 if model is None else int(model.num_timesteps)) + args.rounds * args.round_steps
         for role, model in models.items()
     }
+    # each role's settings, checked before any training
     pools = {role: self_play_pool(configs[role]) for role in ENV_IDS}
+    validation = {
+        role: configured_opponents(configs[role])[0]
+        if self_play_option(configs[role], "validate") == "configured"
+        else None
+        for role in ENV_IDS
+    }
+    round_best = {
+        role: base / role / "round_best.zip" if self_play_option(configs[role], "keep") == "best"
+        else None
+        for role in ENV_IDS
+    }  # fmt: skip
     # each role's rounds' checkpoints (the last is the live model; the earlier ones are reloaded)
     past: dict[str, list[Path]] = {role: [] for role in ENV_IDS}
     for k in range(args.rounds):
@@ -858,7 +867,7 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
             other = models[name]
             frozen = None
             if other is not None:
-                earlier = past[name][:-1][max(0, len(past[name]) - pools[role]) :]
+                earlier = past[name][-pools[role] : -1]
                 frozen = [  # the latest first: the round validates against it
                     PPOPolicy(other, name, name=f"ppo_{name}"),
                     *(PPOPolicy(path, name, name=f"ppo_{name}_{path.stem}") for path in earlier),
@@ -866,9 +875,6 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
             opponent = self_play_opponents(frozen, configs[role])
             label = _describe(opponent, configs[role])
             print(f"self-play round {k}: {role} vs {label}", flush=True)
-            by_configured = self_play_option(configs[role], "validate") == "configured"
-            keep_best = self_play_option(configs[role], "keep") == "best"
-            round_best = base / role / "round_best.zip"
             models[role], run, interrupted = train_role(
                 role,
                 configs[role],
@@ -880,11 +886,11 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
                 model=models[role],
                 overwrite=args.overwrite,
                 horizon=horizon[role],
-                validation=configured_opponents(configs[role])[0] if by_configured else None,
-                call_best=round_best if keep_best else None,
+                validation=validation[role],
+                call_best=round_best[role],
             )
-            if keep_best and not interrupted and run.call_best is not None:
-                models[role] = load_ppo(round_best)  # the round's best validated checkpoint
+            if round_best[role] is not None and not interrupted and run.call_best is not None:
+                models[role] = load_ppo(round_best[role])  # the round's best validated checkpoint
             save_atomic(models[role], base / role / f"round_{k}.zip")
             past[role].append(base / role / f"round_{k}.zip")
             if interrupted:
