@@ -32,6 +32,12 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
+from baselines._jit_cache import refresh
+
+# Every kernel that calls another module's kernel imports this module: the disk cache is
+# checked against the kernels' sources here, before any kernel is loaded from it.
+refresh()
+
 __all__ = [
     "cubic_real_roots",
     "golden_min",

@@ -234,6 +234,9 @@ def refine_extremum(fid, p, lo, hi, maximize, n_first, n_polish, f_first):
     sgn = 1.0 if maximize else -1.0
     best_x = lo
     best_f = -INF
+    # Whether best_f is this call's own evaluation at best_x (not a caller's sample): the
+    # centre of the next stencil, when it is best_x, is then not evaluated again.
+    known = len(f_first) == 0
     step = 1.0 / (n_first - 1)
     for k in range(n_first):
         u = 1.0 if k == n_first - 1 else k * step
@@ -248,10 +251,10 @@ def refine_extremum(fid, p, lo, hi, maximize, n_first, n_polish, f_first):
         c = min(max(best_x, lo + h), hi - h)
         x0, x1, x2 = c - h, c, c + h
         f0 = _finite_or(sgn * fn(fid, x0, p), -INF)
-        f1 = _finite_or(sgn * fn(fid, x1, p), -INF)
+        f1 = best_f if (known and x1 == best_x) else _finite_or(sgn * fn(fid, x1, p), -INF)
         f2 = _finite_or(sgn * fn(fid, x2, p), -INF)
         xv = vertex_step(c, h, f0, f1, f2, lo, hi)
-        fv = _finite_or(sgn * fn(fid, xv, p), -INF)
+        fv = best_f if (known and xv == best_x) else _finite_or(sgn * fn(fid, xv, p), -INF)
         # The first of the best among (x0, x1, x2, xv, best).
         bx, bf = x0, f0
         if f1 > bf:
@@ -262,6 +265,8 @@ def refine_extremum(fid, p, lo, hi, maximize, n_first, n_polish, f_first):
             bx, bf = xv, fv
         if best_f > bf:
             bx, bf = best_x, best_f
+        else:
+            known = True
         best_x, best_f = bx, bf
         h = h / 8.0
     return best_x, sgn * best_f
