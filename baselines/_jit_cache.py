@@ -2,7 +2,8 @@
 
 numba keys a cached kernel on the stamp of the one file that defines it. A kernel that calls a
 kernel of another module carries that kernel's machine code in its own cache entry, and keeps
-it after the other module changes (numba issue #1833): after an edit, or a ``git pull`` into an
+it after the other module changes (a known limitation of numba's cache,
+github.com/numba/numba/issues/1833): after an edit, or a ``git pull`` into an
 editable install, the solver could run stale code without a sign. :func:`refresh` closes the
 gap: it hashes the sources of every kernel module of this package and the project modules they
 import (their constants are compiled in as well), and where the hash differs from the one
@@ -83,8 +84,9 @@ def digest(files: Iterable[Path]) -> str:
 
 
 def cache_dir(path: Path) -> Path:
-    """Where numba caches the kernels of the source file ``path`` (its own locators: the
-    ``__pycache__`` beside it, else ``NUMBA_CACHE_DIR`` or the user-wide cache)."""
+    """Where numba caches the kernels of the source file ``path``, by its own locators:
+    ``NUMBA_CACHE_DIR`` where it is set, else the ``__pycache__`` beside the file, else the
+    user-wide cache."""
     try:
         from numba.core.caching import CacheImpl
 
@@ -100,8 +102,11 @@ def clear_stale(files: list[Path], locate=cache_dir) -> list[Path]:
     not that of ``files`` now, and record it there. Returns the entries removed."""
     key = digest(files)
     by_dir: dict[Path, list[Path]] = {}
+    where: dict[Path, Path] = {}  # numba places a file's cache by its directory alone
     for path in files:
-        by_dir.setdefault(locate(path), []).append(path)
+        if path.parent not in where:
+            where[path.parent] = locate(path)
+        by_dir.setdefault(where[path.parent], []).append(path)
     removed: list[Path] = []
     for directory, sources in by_dir.items():
         stamp = directory / STAMP_NAME
