@@ -784,8 +784,10 @@ def self_play_opponents(frozen: Any, config: dict[str, Any]) -> Any:
     or a list of them (a pool of the other role's latest rounds, ``self_play.pool``), which share
     the mix equally. ``None`` before the other role has a policy (round 0 plays the configured
     opponents only)."""
+    if frozen is None:
+        return None
     pool = list(frozen) if isinstance(frozen, (list, tuple)) else [frozen]
-    if frozen is None or not pool:
+    if not pool:
         return None
     mix = float(config.get("self_play", {}).get("mix", 1.0))
     if not 0.0 < mix <= 1.0:
