@@ -106,7 +106,10 @@ def thrust_grid(p, grid):
             s = _BASE_SIN[i_base]
             i_base += 1
         th[k] = t
-        ox, oy, px, py, tcap = sat_terms(dx, dy, vx, vy, c, s)
+        grid[1, k] = c  # rows 1 and 2 hold the cosines and sines until the terms are made
+        grid[2, k] = s
+    for k in range(n):  # straight-line arithmetic (SIMD)
+        ox, oy, px, py, tcap = sat_terms(dx, dy, vx, vy, grid[1, k], grid[2, k])
         grid[3, k] = ox
         grid[4, k] = oy
         grid[5, k] = px
@@ -175,18 +178,21 @@ def sat_contact_dilated(p, grid, below, work):
     e, r = p[P_E], p[P_R]
     uex, uey = p[P_UEX], p[P_UEY]
     th, th_prev, th_next = grid[0], grid[1], grid[2]
-    chi, g, inside = work[0], work[1], work[2]
+    chi, g, inside, valid = work[0], work[1], work[2], work[3]
     n = N_GRID
-    best_t = INF
-    best_th = th[0]
+    # Straight-line arithmetic over the samples (SIMD), then the earliest valid one.
     for k in range(n):
         c, s_lo, s_hi = entry_exit(grid[3, k], grid[4, k], grid[5, k], grid[6, k], e, r, uex, uey)
         gk, ins, late = contact_objective(c, s_lo, s_hi, grid[7, k], r)
         chi[k] = c
         g[k] = gk
         inside[k] = 1.0 if ins else 0.0
-        if ins and late and gk < best_t:
-            best_t = gk
+        valid[k] = gk if ins and late else INF
+    best_t = INF
+    best_th = th[0]
+    for k in range(n):
+        if valid[k] < best_t:
+            best_t = valid[k]
             best_th = th[k]
     cut = LATE * min(best_t, below)
     b_min = INF

@@ -296,10 +296,12 @@ def local_max(fid, p, x, h, n_iter, h_min):
 
 
 @njit(cache=True, error_model="numpy")
-def stationary(fid, p, x, dx):
-    """No larger value a little to either side of ``x`` (and the value there)."""
+def stationary(fid, p, x, dx, f1=NAN):
+    """No larger value a little to either side of ``x`` (and the value there; ``f1``: that
+    value where the caller knows it)."""
     f0 = fn(fid, x - dx, p)
-    f1 = fn(fid, x, p)
+    if math.isnan(f1):
+        f1 = fn(fid, x, p)
     f2 = fn(fid, x + dx, p)
     tol = 1e-13 * abs(f1)
     return (f1 >= f0 - tol) and (f1 >= f2 - tol), f1

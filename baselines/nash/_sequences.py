@@ -118,7 +118,8 @@ def _refine_top(p, phi, br, tau, ok, n, per, j):
             g2 = fn(F_SEQ_TAU, c + h, p)
             xv = vertex_step(c, h, g0, g1, g2, lo, hi)
             h = h * 0.02
-        is_stat, _ = stationary(F_SEQ_TAU, p, xv, 1e-6 * (hi - lo))
+        at = seq_eval(p, xv, br[j])
+        is_stat, _ = stationary(F_SEQ_TAU, p, xv, 1e-6 * (hi - lo), at[0] if at[2] else -INF)
     else:
         # Most such maxima are smooth and within a grid step of the sample (a narrow component,
         # typical of a slow evader): a local parabolic ascent settles them.
@@ -144,7 +145,8 @@ def _refine_top(p, phi, br, tau, ok, n, per, j):
             xv = xk
             is_stat = stat_k and interior_k
             ok_here = True
-    tau_r, the_r, ok_r, x_r = seq_eval(p, xv, br[j])
+        at = seq_eval(p, xv, br[j])
+    tau_r, the_r, ok_r, x_r = at
     good = ok_here and ok_r and is_stat and tau_r >= f1
     return good, tau_r, the_r, x_r
 

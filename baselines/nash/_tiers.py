@@ -105,7 +105,7 @@ def make_workspace():
         np.full(2, k),
     )
     tan = (np.empty(8), np.empty(8), np.empty(8), np.empty(8, dtype=np.bool_))
-    return comps, sq, tan, np.empty(4), np.empty(P_LEN), np.empty(k)
+    return comps, sq, tan, np.empty(4), np.empty(P_LEN), np.empty((5, k))
 
 
 @njit(cache=True, error_model="numpy")
@@ -115,7 +115,7 @@ def uniform_grid(dx, dy, vx, vy, e, r, ws):
     first: such a state leaves the workspace unfilled), the valid samples of the larger root
     form at most one run and the support function has no dip to zero between samples (a
     component narrower than the grid)."""
-    comps, sq, _, roots, p, sup = ws
+    comps, sq, _, roots, p, scratch = ws
     c_th, c_o, c_p, c_tcap, _ = comps
     phi, br, tau, _, ok, lo, hi, _, _, _ = sq
     k = N_UNIFORM
@@ -123,19 +123,17 @@ def uniform_grid(dx, dy, vx, vy, e, r, ws):
     if 1.0 - (vx * vx + vy * vy) < NEAR_CAP:
         return False
     a2 = 1.0 - e * e
+    sup = scratch[4]
+    # Straight-line arithmetic into rows (the compiler turns this loop into SIMD), then the
+    # interleaved layout the later tiers read.
     for j in range(k):
         ox, oy, px, py, tcap = sat_terms(dx, dy, vx, vy, UNI_COS[j], UNI_SIN[j])
         t_hi, t_lo, ok_hi, ok_lo, _ = sat_roots(ox, oy, px, py, tcap, e, r)
-        c_th[0, j] = UNI_TH[j]
-        c_o[0, j, 0] = ox
-        c_o[0, j, 1] = oy
-        c_p[0, j, 0] = px
-        c_p[0, j, 1] = py
+        scratch[0, j] = ox
+        scratch[1, j] = oy
+        scratch[2, j] = px
+        scratch[3, j] = py
         c_tcap[0, j] = tcap
-        phi[0, j] = UNI_PHI[j]
-        phi[1, j] = UNI_PHI[j]
-        br[0, j] = 0.0
-        br[1, j] = 1.0
         tau[0, j] = t_hi
         tau[1, j] = t_lo
         ok[0, j] = ok_hi
@@ -144,6 +142,16 @@ def uniform_grid(dx, dy, vx, vy, e, r, ws):
         b, c = sat_quadratic(ox, oy, px, py, e, r)
         tt = max(-b / a2, sat_floor(tcap, e, r))
         sup[j] = (a2 * tt + 2.0 * b) * tt + c
+    for j in range(k):
+        c_th[0, j] = UNI_TH[j]
+        c_o[0, j, 0] = scratch[0, j]
+        c_o[0, j, 1] = scratch[1, j]
+        c_p[0, j, 0] = scratch[2, j]
+        c_p[0, j, 1] = scratch[3, j]
+        phi[0, j] = UNI_PHI[j]
+        phi[1, j] = UNI_PHI[j]
+        br[0, j] = 0.0
+        br[1, j] = 1.0
     lo[0] = UNI_TH[0]
     lo[1] = UNI_TH[0]
     hi[0] = UNI_TH[0] + TWO_PI
