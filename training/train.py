@@ -449,13 +449,21 @@ class Run:
     def validate(self, model: Any, logger: Any = None) -> dict[str, float]:
         start = time.perf_counter()
         learner = PPOPolicy(model, self.role)
-        opponent = self.val_opponent
-        if opponent is None:
-            opponent = configured_opponents(self.config)[0]
+        opponents = self.val_opponent
+        if opponents is None:
+            opponents = configured_opponents(self.config)[0]
+        if not isinstance(opponents, list):
+            opponents = [opponents]
         max_time = float(self.config["eval"]["max_time"])
-        pair = (learner, opponent) if self.role == "pursuer" else (opponent, learner)
-        result = play_batch(*pair, self.val_states, self.params, self.dt, max_time)
-        scores = score_games(result.capture_time, self.val_values, max_time)
+        times = []
+        for opponent in opponents:  # a list: the games against all of them, pooled
+            pair = (learner, opponent) if self.role == "pursuer" else (opponent, learner)
+            times.append(play_batch(*pair, self.val_states, self.params, self.dt, max_time))
+        scores = score_games(
+            np.concatenate([t.capture_time for t in times]),
+            np.tile(self.val_values, len(opponents)),
+            max_time,
+        )
         scores["timesteps"] = model.num_timesteps
         self.last_validated = model.num_timesteps
         scores["wall_s"] = self.wall0 + time.perf_counter() - self.t0
@@ -484,8 +492,14 @@ class Run:
             self.call_best = scores
             save_atomic(model, self.call_best_path)
         took = time.perf_counter() - start
+        against = ""
+        if len(opponents) > 1:  # each opponent's capture rate
+            rates = (np.isfinite(t.capture_time).mean() for t in times)
+            against = " vs " + ", ".join(
+                f"{policy_name(o)} {rate:.2f}" for o, rate in zip(opponents, rates, strict=True)
+            )
         print(
-            f"[{self.role} {model.num_timesteps}] capture {scores['capture_rate']:.3f} "
+            f"[{self.role} {model.num_timesteps}{against}] capture {scores['capture_rate']:.3f} "
             f"T/V mean {scores['ratio_mean']:.4f} median {scores['ratio_median']:.4f} "
             f"(validation {took:.1f} s, wall {scores['wall_s']:.0f} s, "
             f"cpu {scores['cpu_s']:.0f} s)",
@@ -607,6 +621,7 @@ def train_role(
     horizon: int | None = None,
     validation: Any = None,
     call_best: Path | None = None,
+    validate_first: bool = False,
 ) -> tuple[Any, Run, bool]:
     """Train (or continue) one role. Returns ``(model, run, interrupted)``.
 
@@ -618,21 +633,23 @@ def train_role(
     step count the curriculum and the learning rate's schedule span (default: the end of this
     call; self-play passes the end of its last round, so both anneal once over all rounds).
     ``validation``: the opponent validated against (default: ``opponent``'s first, else the
-    configured first); ``call_best``: where to save the best validated model of this call alone
-    (``run.call_best`` its scores).
+    configured first; a list: the games against each, pooled into one set of scores);
+    ``call_best``: where to save the best validated model of this call alone (``run.call_best``
+    its scores); ``validate_first``: validate a ``model`` given before it
+    trains, so that the call's best can be the model it started from.
     """
     with run_lock(run_dir):
         if resume is None and model is None:
             _start_clean(run_dir, overwrite)
         return _train_role(
             role, config, seed, run_dir, resume, progress_bar, opponent, steps, model, horizon,
-            validation, call_best,
+            validation, call_best, validate_first,
         )  # fmt: skip
 
 
 def _train_role(
     role, config, seed, run_dir, resume, progress_bar, opponent, steps, model, horizon, validation,
-    call_best,
+    call_best, validate_first,
 ):  # fmt: skip
     import torch
 
@@ -686,6 +703,8 @@ def _train_role(
             run.last_validated = int(rows[-1].get("timesteps", -1))
     if kick_start:  # its time counts in the run's clocks; the curve starts at the fitted policy
         _pretrain(model, env, role, config, seed, run_dir)
+        run.validate(model, None)
+    elif validate_first and done > 0:
         run.validate(model, None)
     previous = _install_signal_handlers([run])
     remaining = run.total - done
@@ -811,18 +830,49 @@ def self_play_pool(config: dict[str, Any]) -> int:
 
 
 # self_play's choices, the default first
-SELF_PLAY_CHOICES = {"keep": ("last", "best"), "validate": ("frozen", "configured")}
+SELF_PLAY_CHOICES = {
+    "keep": ("last", "best", "improved"),
+    "validate": ("frozen", "configured"),
+}
 
 
-def self_play_option(config: dict[str, Any], key: str) -> str:
-    """``self_play.keep``: the model a round hands on, ``"last"`` (its end) or ``"best"`` (its
-    best validated checkpoint); ``self_play.validate``: a round validates against the other
-    role's ``"frozen"`` latest policy or the ``"configured"`` first opponent."""
+def self_play_option(config: dict[str, Any], key: str) -> Any:
+    """``self_play.keep``: the model a round hands on, ``"last"`` (its end), ``"best"`` (its
+    best validated checkpoint) or ``"improved"`` (the same, the model the round started from
+    validated too: a round that validates worse hands on what it was given);
+    ``self_play.validate``: a round validates against the other role's ``"frozen"`` latest
+    policy, the ``"configured"`` first opponent, or a list of opponents (names, checkpoints and
+    ``frozen``), the games against all of them scored as one set."""
     choices = SELF_PLAY_CHOICES[key]
     value = config.get("self_play", {}).get(key, choices[0])
+    if key == "validate" and isinstance(value, (list, tuple)) and value:
+        if not all(isinstance(v, str) and v != "configured" for v in value):
+            raise SystemExit(
+                f"self_play.validate's list holds opponents' names, checkpoints or 'frozen', "
+                f"got {value!r}"
+            )
+        return list(value)
     if value not in choices:
-        raise SystemExit(f"self_play.{key} must be one of {list(choices)}, got {value!r}")
+        raise SystemExit(
+            f"self_play.{key} must be one of {list(choices)}"
+            + (" or a list of opponents" if key == "validate" else "")
+            + f", got {value!r}"
+        )
     return value
+
+
+def self_play_validation(spec: Any, frozen: list[Any] | None, config: dict[str, Any]) -> Any:
+    """A round's validation opponent(s) from ``self_play.validate`` (see
+    :func:`self_play_option`): ``None`` for the frozen latest policy (``train_role``'s default),
+    else the configured first opponent or the list, its ``frozen`` the other role's latest
+    policy (left out before there is one)."""
+    if spec == "frozen":
+        return None
+    if spec == "configured":
+        return configured_opponents(config)[0]
+    latest = [frozen[0]] if frozen else []
+    resolved = [p for s in spec for p in (latest if s == "frozen" else [s])]
+    return resolved or None
 
 
 def _describe(opponent: Any, config: dict[str, Any]) -> str:
@@ -850,17 +900,11 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
     }
     # each role's settings, checked before any training
     pools = {role: self_play_pool(configs[role]) for role in ENV_IDS}
-    validation = {
-        role: configured_opponents(configs[role])[0]
-        if self_play_option(configs[role], "validate") == "configured"
-        else None
-        for role in ENV_IDS
-    }
+    validate = {role: self_play_option(configs[role], "validate") for role in ENV_IDS}
+    keep = {role: self_play_option(configs[role], "keep") for role in ENV_IDS}
     round_best = {
-        role: base / role / "round_best.zip" if self_play_option(configs[role], "keep") == "best"
-        else None
-        for role in ENV_IDS
-    }  # fmt: skip
+        role: None if keep[role] == "last" else base / role / "round_best.zip" for role in ENV_IDS
+    }
     # each role's rounds' checkpoints (the last is the live model; the earlier ones are reloaded)
     past: dict[str, list[Path]] = {role: [] for role in ENV_IDS}
     for k in range(args.rounds):
@@ -875,6 +919,7 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
                     *(PPOPolicy(path, name, name=f"ppo_{name}_{path.stem}") for path in earlier),
                 ]
             opponent = self_play_opponents(frozen, configs[role])
+            validation = self_play_validation(validate[role], frozen, configs[role])
             label = _describe(opponent, configs[role])
             print(f"self-play round {k}: {role} vs {label}", flush=True)
             models[role], run, interrupted = train_role(
@@ -888,8 +933,9 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
                 model=models[role],
                 overwrite=args.overwrite,
                 horizon=horizon[role],
-                validation=validation[role],
+                validation=validation,
                 call_best=round_best[role],
+                validate_first=keep[role] == "improved",
             )
             if round_best[role] is not None and not interrupted and run.call_best is not None:
                 models[role] = load_ppo(round_best[role])  # the round's best validated checkpoint

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -263,6 +264,88 @@ def test_self_play_can_hand_on_each_rounds_best_checkpoint_validated_by_the_conf
         assert train.self_play_option({}, key) == choices[0]
         with pytest.raises(SystemExit, match=rf"self_play\.{key}"):
             train.self_play_option({"self_play": {key: "sometimes"}}, key)
+
+
+def test_self_play_validates_against_a_list_and_can_keep_the_model_a_round_started_from(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls: list[dict] = []
+
+    class FakeRun:
+        call_best = (1.0,)
+
+    def fake_train_role(role, config, seed, run_dir, **kwargs):
+        calls.append({"role": role, **kwargs})
+        return f"{role}@{len(calls)}", FakeRun(), False
+
+    class FakePolicy:
+        def __init__(self, model, role, name="ppo"):
+            self.model, self.name = model, name
+
+    monkeypatch.setattr(train, "train_role", fake_train_role)
+    monkeypatch.setattr(train, "PPOPolicy", FakePolicy)
+    monkeypatch.setattr(train, "save_atomic", lambda model, path: path)
+    monkeypatch.setattr(train, "load_ppo", lambda path: f"best of {path.parent.name}")
+    rc = train.main(
+        ["--self-play", "--rounds", "2", "--round-steps", "8", "--run-dir", str(tmp_path),
+         "--gap-states", "-1", "--no-progress", "--set", "self_play.keep=improved",
+         "self_play.validate=[frozen, side_step, expert]"]
+    )  # fmt: skip
+    assert rc == 0
+    names = [[getattr(v, "name", v) for v in c["validation"]] for c in calls]
+    assert names == [
+        ["side_step", "expert"],  # round 0's pursuer: no frozen evader yet
+        ["ppo_pursuer", "side_step", "expert"],
+        ["ppo_evader", "side_step", "expert"],
+        ["ppo_pursuer", "side_step", "expert"],
+    ]
+    assert all(c["validate_first"] for c in calls)
+    assert all(c["call_best"].name == "round_best.zip" for c in calls)
+    assert calls[2]["model"] == "best of pursuer"
+    assert train.self_play_option({"self_play": {"validate": ["expert"]}}, "validate") == ["expert"]
+    for bad in (["configured"], [1], "expert"):
+        with pytest.raises(SystemExit, match=r"self_play\.validate"):
+            train.self_play_option({"self_play": {"validate": bad}}, "validate")
+
+
+def test_validation_against_a_list_pools_the_games_against_each_opponent(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    config = train.load_config("pursuer", overrides=train.parse_overrides(TINY))
+    run = train.Run("pursuer", config, 0, tmp_path, "side_step")
+    n = len(run.val_states)
+    times = {"side_step": run.val_values * 1.5, "pure_evasion": run.val_values * 1.1}
+
+    def fake_play(pursuer, evader, states, params, dt, max_time):
+        return SimpleNamespace(capture_time=times[evader])
+
+    class Model:
+        num_timesteps = 7
+
+    monkeypatch.setattr(train, "play_batch", fake_play)
+    monkeypatch.setattr(train, "PPOPolicy", lambda model, role: None)
+    monkeypatch.setattr(train, "save_atomic", lambda model, path: path)
+    run.val_opponent = ["pure_evasion", "side_step"]
+    scores = run.validate(Model())
+    assert scores["ratio_mean"] == pytest.approx(1.3)  # the mean over both opponents' games
+    assert (scores["ratio_min"], scores["ratio_max"]) == pytest.approx((1.1, 1.5))
+    times["pure_evasion"] = np.full(n, np.inf)  # escapes everywhere: half of the games
+    assert run.validate(Model())["capture_rate"] == 0.5
+
+
+def test_validate_first_scores_the_model_a_call_starts_from(tmp_path: Path) -> None:
+    config = train.load_config(
+        "pursuer", overrides=train.parse_overrides([*TINY, "eval.freq=100000"])
+    )
+    model, _, _ = train.train_role("pursuer", config, 0, tmp_path / "a", progress_bar=False)
+    start = model.num_timesteps
+    model, run, _ = train.train_role(
+        "pursuer", config, 0, tmp_path / "a", progress_bar=False, steps=1024, model=model,
+        call_best=tmp_path / "round_best.zip", validate_first=True,
+    )  # fmt: skip
+    steps = [int(r["timesteps"]) for r in train.read_curve(tmp_path / "a" / "curve.csv")]
+    assert steps == [start, start, model.num_timesteps]  # the first call's end, then this one's
+    assert (tmp_path / "round_best.zip").exists() and run.call_best is not None
 
 
 def test_self_play_entries_apply_their_overrides_under_the_command_lines(tmp_path: Path) -> None:

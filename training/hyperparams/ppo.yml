@@ -31,9 +31,12 @@
 #                 `overrides`: settings (dotted keys, as --set takes them) self-play applies over
 #                 the entry (the command line's --set wins); `pool` (default 1): how many of the
 #                 other role's latest rounds share the frozen envs (a league of past opponents);
-#                 `keep`: "last" (default) or "best", the round's best validated checkpoint goes
-#                 on to the next round; `validate`: "frozen" (default; the other role's latest
-#                 policy) or "configured" (the first configured opponent)
+#                 `keep`: "last" (default), "best" (the round's best validated checkpoint goes
+#                 on to the next round) or "improved" (the same, the model the round started
+#                 from validated too: a round that validates worse hands on what it was given);
+#                 `validate`: "frozen" (default; the other role's latest policy), "configured"
+#                 (the first configured opponent) or a list of opponents ("frozen" among them),
+#                 the games against all of them pooled into one set of scores
 #   pretrain      null, or fit a fresh model to a teacher policy before PPO (training/imitation.py,
 #                 DAgger): {teacher: expert, rounds: 3, samples: 100000, noise: 0.3, epochs: 20,
 #                 batch_size: 1024, learning_rate: 1.0e-3} (each key optional)
@@ -84,8 +87,8 @@ pe_env/Pursuer-v1:
   self_play:
     mix: 0.25
     pool: 3           # the evader's latest 3 rounds
-    keep: best        # each round hands on its best checkpoint, validated against side_step
-    validate: configured
+    keep: improved    # a round hands on its best checkpoint, or the model it was given
+    validate: [frozen, side_step, expert]
     overrides:
       opponent: [side_step, pure_evasion, paper_open_loop]
       curriculum: {start: 0.6, end: 0.2, fraction: 0.4}
@@ -131,8 +134,8 @@ pe_env/Evader-v1:
   self_play:
     mix: 0.5
     pool: 3
-    keep: best        # validated against paper_replanned
-    validate: configured
+    keep: improved
+    validate: [frozen, paper_replanned, expert]
     overrides:
       policy: line_of_sight
       shaping: hji_table
