@@ -938,7 +938,11 @@ def self_play(args: argparse.Namespace, overrides: dict[str, Any]) -> None:
                 validate_first=keep[role] == "improved",
             )
             if round_best[role] is not None and not interrupted and run.call_best is not None:
+                trained = int(models[role].num_timesteps)
                 models[role] = load_ppo(round_best[role])  # the round's best validated checkpoint
+                # The curriculum and the learning rate go on with the steps trained, not with
+                # the kept checkpoint's own count (which would hold them back for good).
+                models[role].num_timesteps = trained
             save_atomic(models[role], base / role / f"round_{k}.zip")
             past[role].append(base / role / f"round_{k}.zip")
             if interrupted:

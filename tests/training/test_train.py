@@ -221,6 +221,12 @@ def test_self_play_trains_each_role_against_the_pool_of_the_other_roles_rounds(
     ]
 
 
+class FakeModel(str):
+    """A model of the self-play fakes: its name, and a step count."""
+
+    num_timesteps = 0
+
+
 def test_self_play_can_hand_on_each_rounds_best_checkpoint_validated_by_the_configured(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -231,7 +237,9 @@ def test_self_play_can_hand_on_each_rounds_best_checkpoint_validated_by_the_conf
 
     def fake_train_role(role, config, seed, run_dir, **kwargs):
         calls.append({"role": role, **kwargs})
-        return f"{role}@{len(calls)}", FakeRun(), False
+        model = FakeModel(f"{role}@{len(calls)}")
+        model.num_timesteps = 8 * len(calls)
+        return model, FakeRun(), False
 
     class FakePolicy:
         def __init__(self, model, role, name="ppo"):
@@ -245,7 +253,7 @@ def test_self_play_can_hand_on_each_rounds_best_checkpoint_validated_by_the_conf
         "save_atomic",
         lambda model, path: saved.setdefault(f"{path.parent.name}/{path.name}", model),
     )
-    monkeypatch.setattr(train, "load_ppo", lambda path: f"best of {path.parent.name}")
+    monkeypatch.setattr(train, "load_ppo", lambda path: FakeModel(f"best of {path.parent.name}"))
     rc = train.main(
         ["--self-play", "--rounds", "2", "--round-steps", "8", "--run-dir", str(tmp_path),
          "--gap-states", "-1", "--no-progress", "--set", "self_play.keep=best",
@@ -258,6 +266,8 @@ def test_self_play_can_hand_on_each_rounds_best_checkpoint_validated_by_the_conf
     # the next round plays, and the round's checkpoint is, the round's best: not the last model
     assert calls[2]["opponent"][0].model == "best of evader"
     assert calls[2]["model"] == "best of pursuer"
+    # its step count is the steps trained so far, so the schedules go on from there
+    assert calls[2]["model"].num_timesteps == 8
     assert saved["pursuer/round_0.zip"] == "best of pursuer"
     assert saved["evader/round_0.zip"] == "best of evader"
     for key, choices in train.SELF_PLAY_CHOICES.items():
@@ -276,7 +286,9 @@ def test_self_play_validates_against_a_list_and_can_keep_the_model_a_round_start
 
     def fake_train_role(role, config, seed, run_dir, **kwargs):
         calls.append({"role": role, **kwargs})
-        return f"{role}@{len(calls)}", FakeRun(), False
+        model = FakeModel(f"{role}@{len(calls)}")
+        model.num_timesteps = 8 * len(calls)
+        return model, FakeRun(), False
 
     class FakePolicy:
         def __init__(self, model, role, name="ppo"):
@@ -285,7 +297,7 @@ def test_self_play_validates_against_a_list_and_can_keep_the_model_a_round_start
     monkeypatch.setattr(train, "train_role", fake_train_role)
     monkeypatch.setattr(train, "PPOPolicy", FakePolicy)
     monkeypatch.setattr(train, "save_atomic", lambda model, path: path)
-    monkeypatch.setattr(train, "load_ppo", lambda path: f"best of {path.parent.name}")
+    monkeypatch.setattr(train, "load_ppo", lambda path: FakeModel(f"best of {path.parent.name}"))
     rc = train.main(
         ["--self-play", "--rounds", "2", "--round-steps", "8", "--run-dir", str(tmp_path),
          "--gap-states", "-1", "--no-progress", "--set", "self_play.keep=improved",
