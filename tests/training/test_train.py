@@ -183,31 +183,57 @@ def test_a_self_play_pool_shares_the_frozen_share_among_its_policies() -> None:
             train.self_play_pool({"self_play": {"pool": bad}})
 
 
-def test_self_play_trains_each_role_against_the_pool_of_the_other_roles_rounds(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    played: list[tuple[str, list[str]]] = []
+class FakeModel(str):
+    """A model of the self-play fakes: its name, and a step count."""
+
+    num_timesteps = 0
+
+
+def fake_self_play(
+    monkeypatch: pytest.MonkeyPatch, run_dir: Path, rounds: int, settings: list[str], best: bool
+) -> tuple[list[dict], dict[str, object]]:
+    """``--self-play`` with training, the frozen policies, saving and loading faked: the
+    arguments of each ``train_role`` call and what each save got. ``best``: whether a round
+    has a best validation (else it hands on its last model)."""
+    calls: list[dict] = []
+    saved: dict[str, object] = {}
 
     class FakeRun:
-        call_best = None  # no best validation: each round hands on its last model
+        call_best = (1.0,) if best else None
 
-    def fake_train_role(role, config, seed, run_dir, opponent=None, **kwargs):
-        names = [] if opponent is None else [getattr(o, "name", o) for o in opponent]
-        played.append((role, names))
-        return f"{role}@{len(played)}", FakeRun(), False
+    def fake_train_role(role, config, seed, run_dir, **kwargs):
+        calls.append({"role": role, **kwargs})
+        model = FakeModel(f"{role}@{len(calls)}")
+        model.num_timesteps = 8 * len(calls)
+        return model, FakeRun(), False
 
     class FakePolicy:
         def __init__(self, model, role, name="ppo"):
             self.model, self.name = model, name
 
+    def save(model, path):
+        saved[f"{path.parent.name}/{path.name}"] = model
+        return path
+
     monkeypatch.setattr(train, "train_role", fake_train_role)
     monkeypatch.setattr(train, "PPOPolicy", FakePolicy)
-    monkeypatch.setattr(train, "save_atomic", lambda model, path: path)
+    monkeypatch.setattr(train, "save_atomic", save)
+    monkeypatch.setattr(train, "load_ppo", lambda path: FakeModel(f"best of {path.parent.name}"))
     rc = train.main(
-        ["--self-play", "--rounds", "3", "--round-steps", "8", "--run-dir", str(tmp_path),
-         "--gap-states", "-1", "--no-progress", "--set", "self_play.pool=2", "self_play.mix=0.5"]
+        ["--self-play", "--rounds", str(rounds), "--round-steps", "8", "--run-dir", str(run_dir),
+         "--gap-states", "-1", "--no-progress", "--set", *settings]
     )  # fmt: skip
     assert rc == 0
+    return calls, saved
+
+
+def test_self_play_trains_each_role_against_the_pool_of_the_other_roles_rounds(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls, _ = fake_self_play(
+        monkeypatch, tmp_path, 3, ["self_play.pool=2", "self_play.mix=0.5"], best=False
+    )
+    played = [(c["role"], [getattr(o, "name", o) for o in c["opponent"] or []]) for c in calls]
     # each frozen policy's first place in the list (mix 0.5: repeated as often as the others)
     frozen = [list(dict.fromkeys(n for n in names if n.startswith("ppo_"))) for _, names in played]
     assert [role for role, _ in played] == ["pursuer", "evader"] * 3
@@ -221,48 +247,16 @@ def test_self_play_trains_each_role_against_the_pool_of_the_other_roles_rounds(
     ]
 
 
-class FakeModel(str):
-    """A model of the self-play fakes: its name, and a step count."""
-
-    num_timesteps = 0
-
-
 def test_self_play_can_hand_on_each_rounds_best_checkpoint_validated_by_the_configured(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    calls: list[dict] = []
-
-    class FakeRun:
-        call_best = (1.0,)  # a round with a best validation
-
-    def fake_train_role(role, config, seed, run_dir, **kwargs):
-        calls.append({"role": role, **kwargs})
-        model = FakeModel(f"{role}@{len(calls)}")
-        model.num_timesteps = 8 * len(calls)
-        return model, FakeRun(), False
-
-    class FakePolicy:
-        def __init__(self, model, role, name="ppo"):
-            self.model, self.name = model, name
-
-    saved: dict[str, object] = {}
-    monkeypatch.setattr(train, "train_role", fake_train_role)
-    monkeypatch.setattr(train, "PPOPolicy", FakePolicy)
-    monkeypatch.setattr(
-        train,
-        "save_atomic",
-        lambda model, path: saved.setdefault(f"{path.parent.name}/{path.name}", model),
+    calls, saved = fake_self_play(
+        monkeypatch, tmp_path, 2, ["self_play.keep=best", "self_play.validate=configured"], True
     )
-    monkeypatch.setattr(train, "load_ppo", lambda path: FakeModel(f"best of {path.parent.name}"))
-    rc = train.main(
-        ["--self-play", "--rounds", "2", "--round-steps", "8", "--run-dir", str(tmp_path),
-         "--gap-states", "-1", "--no-progress", "--set", "self_play.keep=best",
-         "self_play.validate=configured"]
-    )  # fmt: skip
-    assert rc == 0
     pursuer = train.self_play_config("pursuer", train.HYPERPARAMS)
     assert [c["validation"] for c in calls[:2]] == [pursuer["opponent"][0], "paper_replanned"]
     assert [c["call_best"].name for c in calls] == ["round_best.zip"] * 4
+    assert not any(c["validate_first"] for c in calls)
     # the next round plays, and the round's checkpoint is, the round's best: not the last model
     assert calls[2]["opponent"][0].model == "best of evader"
     assert calls[2]["model"] == "best of pursuer"
@@ -279,31 +273,8 @@ def test_self_play_can_hand_on_each_rounds_best_checkpoint_validated_by_the_conf
 def test_self_play_validates_against_a_list_and_can_keep_the_model_a_round_started_from(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    calls: list[dict] = []
-
-    class FakeRun:
-        call_best = (1.0,)
-
-    def fake_train_role(role, config, seed, run_dir, **kwargs):
-        calls.append({"role": role, **kwargs})
-        model = FakeModel(f"{role}@{len(calls)}")
-        model.num_timesteps = 8 * len(calls)
-        return model, FakeRun(), False
-
-    class FakePolicy:
-        def __init__(self, model, role, name="ppo"):
-            self.model, self.name = model, name
-
-    monkeypatch.setattr(train, "train_role", fake_train_role)
-    monkeypatch.setattr(train, "PPOPolicy", FakePolicy)
-    monkeypatch.setattr(train, "save_atomic", lambda model, path: path)
-    monkeypatch.setattr(train, "load_ppo", lambda path: FakeModel(f"best of {path.parent.name}"))
-    rc = train.main(
-        ["--self-play", "--rounds", "2", "--round-steps", "8", "--run-dir", str(tmp_path),
-         "--gap-states", "-1", "--no-progress", "--set", "self_play.keep=improved",
-         "self_play.validate=[frozen, side_step, expert]"]
-    )  # fmt: skip
-    assert rc == 0
+    settings = ["self_play.keep=improved", "self_play.validate=[frozen, side_step, expert]"]
+    calls, _ = fake_self_play(monkeypatch, tmp_path, 2, settings, best=True)
     names = [[getattr(v, "name", v) for v in c["validation"]] for c in calls]
     assert names == [
         ["side_step", "expert"],  # round 0's pursuer: no frozen evader yet
