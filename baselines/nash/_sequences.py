@@ -125,7 +125,8 @@ def _refine_top(p, phi, br, tau, ok, n, per, j):
         # typical of a slow evader): a local parabolic ascent settles them.
         gap = min(abs(x1 - x0), abs(x2 - x1))
         xa, ok_a = local_max(F_SEQ_TAU, p, x1, 0.25 * gap, 8, 1e-7)
-        stat_a, fa1 = stationary(F_SEQ_TAU, p, xa, 1e-6 * gap)
+        at = seq_eval(p, xa, br[j])
+        stat_a, fa1 = stationary(F_SEQ_TAU, p, xa, 1e-6 * gap, at[0] if at[2] else -INF)
         if ok_a and stat_a and fa1 >= f1:
             xv = xa
             is_stat = True
@@ -137,7 +138,8 @@ def _refine_top(p, phi, br, tau, ok, n, per, j):
             lo_k, hi_k = min(end_m, end_p), max(end_m, end_p)
             span = hi_k - lo_k
             xk, _ = refine_extremum(F_SEQ_TAU, p, lo_k, hi_k, True, 9, 4, NO_SAMPLES)
-            stat_k, _ = stationary(F_SEQ_TAU, p, xk, 1e-6 * span)
+            at = seq_eval(p, xk, br[j])
+            stat_k, _ = stationary(F_SEQ_TAU, p, xk, 1e-6 * span, at[0] if at[2] else -INF)
             if not valid_m and not valid_p:
                 interior_k = xk - lo_k > 1e-6 * span and hi_k - xk > 1e-6 * span
             else:
@@ -145,8 +147,7 @@ def _refine_top(p, phi, br, tau, ok, n, per, j):
             xv = xk
             is_stat = stat_k and interior_k
             ok_here = True
-        at = seq_eval(p, xv, br[j])
-    tau_r, the_r, ok_r, x_r = at
+    tau_r, the_r, ok_r, x_r = at  # seq_eval at xv, made with its stationarity check
     good = ok_here and ok_r and is_stat and tau_r >= f1
     return good, tau_r, the_r, x_r
 
